@@ -137,3 +137,48 @@ def test_flexible_joint_shaping_threshold(tmp_path):
     ok = tmp_path / "ok.toml"
     ok.write_text(text.replace("kp = [10]", "kp = [5.5]"))
     assert _finding_claim(ok, "prop4").evidence["conditions"][name]["holds"] is True
+
+
+ADAPTIVE = 'kind = "pd_adaptive"\nkp = [10]\nkd = [2]\ngamma = {gamma}\nregressor = [["g0*sin(q)"]]\ntheta = ["m*l"]\nq_d = [0]'
+
+
+def test_tomei_gamma_threshold_matches_hand_algebra(tmp_path):
+    # pendulum: D = 1, C = 0 (k_c = 0), d_m = d_M = 1, Kp = 10, Kd = 2, R = 0:
+    # decrease needs gamma > (2 d_M + Kd^2 / Kp) / Kd = 1.2; positivity gamma > 2 d_M / sqrt(Kp d_m) = 0.632
+    name = "gamma > gamma* (Tomei's Lyapunov function, explicit)"
+    above = _finding(_pendulum(tmp_path, ADAPTIVE.format(gamma=1.25)))
+    cond = above.evidence["conditions"][name]
+    assert cond["holds"] is True and abs(cond["gamma_star_bound"] - 1.2) < 1e-6
+    below = _finding(_pendulum(tmp_path, ADAPTIVE.format(gamma=1.15)))
+    assert below.evidence["conditions"][name]["holds"] is False and below.holds is False
+
+
+def test_tomei_lyapunov_derivative_identity():
+    """The identity behind _tomei_gamma, on the Pelican arm's own closed loop (C from the model's
+    Christoffel symbols): V' = -gamma q'K q' + h'' D q' + h' C(q, q')' q' - h' Kp q~ - h' K q',
+    evaluated at random points to 25 digits."""
+    import random
+
+    spec = load_spec("specs/pelican-pd-adaptive.toml")
+    model = spec.model
+    el, control, loop = model.plant.structure, model.controller.structure, model.closed_loop
+    num = model.numeric
+    n = el.n
+    q, dq = sp.Matrix(el.q), sp.Matrix(el.dq)
+    th = sp.Matrix(control.states)
+    qt = q - sp.Matrix(control.q_d).applyfunc(num)
+    D, C = sp.Matrix(num(el.D)), sp.Matrix(num(el.C))
+    Kp, K = sp.Matrix(num(control.gains["kp"])), sp.Matrix(num(control.gains["kd"] + el.R))
+    gam = num(control.gains["gamma"][0, 0])
+    h = 2 * qt / (1 + 2 * (qt.T * qt)[0])
+    theta = sp.Matrix(control.theta).applyfunc(num)
+    V = gam * ((dq.T * D * dq)[0] / 2 + (qt.T * Kp * qt)[0] / 2) + (h.T * D * dq)[0] \
+        + ((th - theta).T * (th - theta))[0] / 2
+    X = list(loop.states)
+    Vdot = sum(sp.diff(V, x) * num(fx) for x, fx in zip(X, loop.f))
+    hdot = h.jacobian(list(q)) * dq
+    claimed = (-gam * (dq.T * K * dq) + hdot.T * D * dq + h.T * C.T * dq - h.T * Kp * qt - h.T * K * dq)[0]
+    rng = random.Random(1)
+    for _ in range(3):
+        point = {x: sp.Rational(rng.randint(-300, 300), 100) for x in X}
+        assert abs(sp.N((Vdot - claimed).xreplace(point), 30)) < 1e-20

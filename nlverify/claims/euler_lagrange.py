@@ -202,6 +202,8 @@ def _plant_hypotheses(model: Model) -> tuple:
 
 def _explicit_text(condition) -> str:
     ev = condition.evidence
+    if "gamma_star_bound" in ev:
+        return f"gamma = {ev['gamma']:g} > gamma* (at most {ev['gamma_star_bound']:.4g}, Tomei's Lyapunov function)"
     lo, hi = ev.get("sigma_stable_float"), ev.get("sigma_unstable_float")
     what = condition.name.replace("local stability along ", "")
     if lo is None or hi is None:

@@ -21,8 +21,9 @@ Per controller kind (``spec.el_controllers``):
 - ``pd_observer`` (Prop. 8): all gains ≻ 0 and "gains sufficiently large": the explicit bound is
   the observer scale σ ((σ² Lp, σ Ld), the high-gain scaling) below which the linearization is
   no longer Hurwitz, bracketed as above.
-- ``pd_adaptive`` (Tomei, Eqs. (60)-(61)): Kp, Kd ≻ 0, γ > 0, Φ(q) θ = g(q) (symbolic); γ
-  "suitably defined" has no quantitative form in the article, so that condition is undecided.
+- ``pd_adaptive`` (Tomei, Eqs. (60)-(61)): Kp, Kd ≻ 0, γ > 0, Φ(q) θ = g(q) (symbolic), and
+  γ "suitably defined" made explicit: γ > γ* from Tomei's Lyapunov function (derived in
+  ``_tomei_gamma``), with γ* computed from the sound d_m, d_M, k_c.
 
 Every comparison with a bound is one-sided and sound: a condition holds when it holds for the
 sound bound (k_g ≤ our upper bound, so Kp ≻ k_g_upper I proves Kp ≻ k_g I); it fails only when it
@@ -31,8 +32,10 @@ fails for a sampled value of the true quantity (which lies on the other side).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numpy as np
 import sympy as sp
@@ -400,10 +403,89 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
         conds.append(Condition("g(q) = Phi(q) theta", residual == sp.zeros(el.n, 1),
                                "the regressor reproduces the gravity vector (symbolic)" if residual == sp.zeros(el.n, 1)
                                else f"Phi theta - g = {format_matrix(residual)}", role="hypothesis"))
-        conds.append(Condition("gamma suitably large (Tomei)", None,
-                               "the article gives no quantitative condition on gamma; not decided", role="proposition"))
+        conds.append(_tomei_gamma(model, control, el, k, bounds_for(("d_m", "d_M", "k_c"))))
         return GainReport("Tomei's adaptive PD, Eqs. (60)-(61)", "globally convergent position error", tuple(conds))
     raise ValueError(f"no gain conditions for controller kind {kind!r}")
+
+
+def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
+    """A rational μ ≤ λ_min(M) (μ ≥ λ_max(M) when ``upper``) of a symmetric rational M, proven by
+    exact LDLᵀ of ±(M − μ I) shifted by a tiny ε; the float eigenvalue only proposes μ."""
+    A = np.array(M.evalf(), dtype=float)
+    ev = np.linalg.eigvalsh((A + A.T) / 2)
+    lam = float(ev.max() if upper else ev.min())
+    n = M.rows
+    for slack in (1e-9, 1e-6, 1e-3):
+        guess = lam + slack * max(1.0, abs(lam)) if upper else lam - slack * max(1.0, abs(lam))
+        mu = sp.Rational(Fraction(guess).limit_denominator(10**9))
+        tiny = sp.Rational(1, 10**12)
+        test = (mu + tiny) * sp.eye(n) - M if upper else M - (mu - tiny) * sp.eye(n)
+        if exact_positive_definite(test):
+            return mu
+    return None
+
+
+def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bounds: Mapping[str, Bound]) -> Condition:
+    """γ > γ*, the explicit form of Tomei's "γ suitably defined" (Eqs. (60)-(61)).
+
+    Derivation (regulation, B u = −Kp q̃ − Kd q' + Φθ̂, Φθ = g, θ̃ = θ̂ − θ, K = Kd + R, Kp = Kpᵀ):
+    with h(q̃) = 2q̃ / (1 + 2‖q̃‖²) take V = γ(½q'ᵀDq' + ½q̃ᵀKp q̃) + hᵀD q' + ½‖θ̃‖². Using
+    D q'' = −Kp q̃ − K q' − C q' + Φθ̃ and P1 (Ḋ = C + Cᵀ), the θ̃ terms cancel against θ̂' and
+        V' = −γ q'ᵀKq' + ḣᵀD q' + hᵀCᵀ(q, q')q' − hᵀKp q̃ − hᵀK q'.
+    With r = ‖q̃‖, ρ = r²/(1 + 2r²): ‖h‖ ≤ 1/√2, ‖h‖ ≤ 2√ρ, ‖∂h/∂q̃‖ ≤ 2, hᵀKp q̃ ≥ 2λ_p ρ,
+    ‖C(q, q')‖ ≤ k_c ‖q'‖ (Eq. (50)), and Young on the hᵀKq' term:
+        V' ≤ −(γ λ_K − 2 d_M − k_c/√2 − ‖K‖²/λ_p) ‖q'‖² − λ_p ρ,
+    V ≥ (γ/2)(d_m ‖q'‖² + λ_p r²) − 2 d_M r ‖q'‖ + ½‖θ̃‖².
+    So (1) γ λ_K > 2 d_M + k_c/√2 + ‖K‖²/λ_p and (2) γ² λ_p d_m > 4 d_M² make V positive
+    definite and radially unbounded with V' ≤ −W(q̃, q'), W positive definite: by
+    LaSalle–Yoshizawa q̃ → 0 and q' → 0 from every initial state (θ̂ stays bounded).
+    λ_K = λ_min(sym K), λ_p = λ_min(Kp), ‖K‖ the spectral norm. Decided exactly against
+    rational bounds (holds) and against the sampled d_m, d_M, k_c (fails: the true γ* is at least
+    that large).
+    """
+    name = "gamma > gamma* (Tomei's Lyapunov function, explicit)"
+    if any(sp.simplify(model.numeric(e)) != 0 for e in el.F):
+        return Condition(name, None, f"{name}: the derivation assumes no friction F(q'); this plant has some",
+                         role="explicit")
+    Kp = sp.Matrix(k["kp"])
+    K = sp.Matrix(k["kd"]) + sp.Matrix(model.numeric(el.R))
+    gamma = k["gamma"][0, 0]
+    if not all(e.is_Rational for e in list(Kp) + list(K)) or not gamma.is_Rational:
+        return Condition(name, None, f"{name}: gains are not rational; cannot decide exactly", role="explicit")
+    if Kp != Kp.T:
+        return Condition(name, None, f"{name}: the derivation needs Kp = Kp'", role="explicit")
+    missing = [b for b in ("d_m", "d_M", "k_c") if bounds[b].value is None]
+    if missing:
+        return Condition(name, None, f"{name}: no sound {', '.join(missing)}", role="explicit")
+    Ks = (K + K.T) / 2
+    lam_p, lam_K = _rational_eig_bound(Kp, upper=False), _rational_eig_bound(Ks, upper=False)
+    norm2 = _rational_eig_bound(K.T * K, upper=True)  # ≥ ‖K‖²
+    if lam_p is None or lam_K is None or norm2 is None or not (lam_p > 0 and lam_K > 0):
+        return Condition(name, None, f"{name}: Kp and sym(Kd + R) must be positive definite", role="explicit")
+    d_m, d_M, k_c = (sp.Rational(Fraction(bounds[b].value)) for b in ("d_m", "d_M", "k_c"))
+    inv_sqrt2 = sp.Rational(70711, 100000)  # ≥ 1/√2: 0.70711² > 1/2
+    need1 = (2 * d_M + k_c * inv_sqrt2 + norm2 / lam_p) / lam_K
+    need2_sq = 4 * d_M**2 / (lam_p * d_m) if d_m > 0 else None
+    star = max(float(need1), float(sp.sqrt(need2_sq)) if need2_sq is not None else math.inf)
+    ev = {"gamma": float(gamma), "gamma_star_bound": star, "d_m": float(d_m), "d_M": float(d_M), "k_c": float(k_c)}
+    if need2_sq is not None and gamma > need1 and gamma**2 > need2_sq:
+        return Condition(name, True, f"{name}: gamma = {float(gamma):g} > gamma* <= {star:.6g} (decrease: "
+                         f"{float(need1):.6g}; positivity: {math.sqrt(float(need2_sq)):.6g}); with Kp, Kd > 0 and "
+                         "g = Phi theta the position error converges to 0 from every initial state",
+                         role="explicit", margin=float(gamma) - star, evidence=ev)
+    samples = [bounds[b].best_sample for b in ("d_m", "d_M", "k_c")]
+    if None not in samples and samples[0] > 0:
+        s_m, s_M, s_c = samples
+        lp, lK = _min_eig(Kp), _min_eig(Ks)
+        nK = float(np.linalg.norm(np.array(K.evalf(), dtype=float), 2))
+        sampled = max((2 * s_M + s_c / math.sqrt(2) + nK**2 / lp) / lK, 2 * s_M / math.sqrt(lp * s_m))
+        ev["gamma_star_sampled"] = sampled
+        if float(gamma) <= _below(sampled):
+            return Condition(name, False, f"{name}: gamma = {float(gamma):g} is not above gamma*, which is at least "
+                             f"{sampled:.6g} (sampled d_m, d_M, k_c); the sufficient condition fails — the design "
+                             "may still converge", role="explicit", margin=float(gamma) - sampled, evidence=ev)
+    return Condition(name, None, f"{name}: gamma = {float(gamma):g} lies between the sampled and the sound gamma* "
+                     f"(<= {star:.6g}); tighten the bounds", role="explicit", margin=float(gamma) - star, evidence=ev)
 
 
 def _computed_torque_exactness(model: Model, control: ELControl, el: ELData) -> Condition:
