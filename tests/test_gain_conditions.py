@@ -182,3 +182,17 @@ def test_tomei_lyapunov_derivative_identity():
     for _ in range(3):
         point = {x: sp.Rational(rng.randint(-300, 300), 100) for x in X}
         assert abs(sp.N((Vdot - claimed).xreplace(point), 30)) < 1e-20
+
+
+def test_normalized_pid_linearization_against_routh(tmp_path):
+    # J s^3 + kd s^2 + (kp + m g0 l) s + eps ki (the normalization's derivative at 0 is I):
+    # Hurwitz iff kd (kp + 10) > eps ki
+    def les(ki):
+        text = PENDULUM.format(controller=f'kind = "pid_normalized"\nkp = [20]\nkd = [3]\nki = [{ki}]\neps = 1\nq_d = [0]')
+        path = tmp_path / "pn.toml"
+        path.write_text(text.replace('kind = "gain_conditions"', 'kind = "local_exponential_stability"'))
+        return _finding(path)
+
+    stable, unstable = les(80), les(100)
+    assert stable.holds is True and "differentiability" in stable.evidence
+    assert unstable.holds is False

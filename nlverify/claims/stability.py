@@ -18,14 +18,14 @@ from nlverify.theory.smoothness import kink_at
 
 
 def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
-    loop = model.closed_loop
+    loop, note = _loop_to_linearize(model)
     kink = kink_at(loop.f, dict(zip(loop.states, loop.equilibrium)), model.numeric)
     if kink is not None:  # sympy's Jacobian of |x| at 0 is sign(0) = 0: a linearization of nothing
         return Finding(None, "the closed loop is not differentiable at the equilibrium", {"nonsmooth": kink},
                        f"{kink}; use a claim that does not linearize (lyapunov, simulation)")
     jac = sp.Matrix(model.numeric(loop.at_equilibrium(loop.jacobian())))
     jac = jac.applyfunc(sp.simplify)
-    if any(entry.has(sp.nan, sp.zoo, sp.oo, -sp.oo) for entry in jac):
+    if _undefined(jac):
         # e.g. a Euclidean norm in the law (Kelly's PID): sympy's derivative is 0/0 at the origin
         return Finding(None, "the closed-loop Jacobian is not defined at the equilibrium",
                        {"jacobian": format_matrix(jac)},
@@ -35,6 +35,7 @@ def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
     eigenvalues = [complex(v) for v in np.linalg.eigvals(np.array(jac.evalf(), dtype=float))]
     evidence = {
         "jacobian": format_matrix(jac),
+        **({"differentiability": note} if note else {}),
         "criterion": why,
         "eigenvalues_float": [f"{v.real:.6g}{v.imag:+.6g}j" for v in eigenvalues],
         "eigenvalues_note": "floating-point eigenvalues are shown for reading only; the decision is exact",
@@ -47,6 +48,27 @@ def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
         return Finding(True, f"the closed-loop linearization is Hurwitz{extra}: locally exponentially stable",
                        evidence)
     return Finding(False, f"the closed-loop linearization is not Hurwitz: {why}", evidence)
+
+
+def _undefined(jac: sp.Matrix) -> bool:
+    return any(entry.has(sp.nan, sp.zoo, sp.oo, -sp.oo) for entry in jac)
+
+
+def _loop_to_linearize(model: Model):
+    """Kelly's normalized integrator (Eqs. (64)-(65)) is differentiable at the set-point although
+    sympy's Jacobian of y~/(1 + |y~|) is 0/0 there: ‖z/(1 + ‖z‖) − z‖ = ‖z‖²/(1 + ‖z‖) ≤ ‖z‖², so
+    the closed loop is F_lin + O(‖x‖²), F_lin the loop with the normalization replaced by z, and
+    the Jacobian at the set-point is F_lin's (the quadratic-remainder form of the indirect method).
+    Every other loop is linearized as it is."""
+    from nlverify.model.closed_loop import close_loop
+    from nlverify.spec.el_controllers import ELControl, build_controller
+
+    control = getattr(model.controller, "structure", None) if model.controller else None
+    if not isinstance(control, ELControl) or control.kind != "pid_normalized":
+        return model.closed_loop, None
+    return close_loop(model.plant, build_controller(model.plant, control, linear=True)), ("y~/(1 + |y~|) is not smooth at 0 but differentiable with derivative I: its distance to y~ is "
+               "|y~|^2/(1 + |y~|) <= |y~|^2, so the loop's Jacobian is that of the loop with the normalization "
+               "replaced by y~")
 
 
 register(ClaimKind(
