@@ -177,3 +177,28 @@ def test_correlative_sparsity_certifies_the_chain_and_its_file_rechecks(tmp_path
     assert any("#" in name for name in data["grams"])  # several blocks
     c = result(path)
     assert c.status.label == "pass" and "stored" in c.summary
+
+
+def test_lasalle_on_an_eight_state_chain(tmp_path):
+    # Four masses in a row, a spring p1^2/2 to the wall, unit springs between neighbours, damping
+    # v4 + v4^3 on the last mass only: V = U + |v|^2/2 has V' = -v4^2 - v4^4. On {v4 = 0} the
+    # chain's equations force p4 = p3, then v3 = 0, ... down to p1 = 0 — which takes Lie
+    # derivatives up to order 7, on 8 states (beyond the old 6-state, order-3 limits).
+    f = ('"v1", "v2", "v3", "v4", "-p1 - (p1 - p2)", "-(p2 - p1) - (p2 - p3)", '
+         '"-(p3 - p2) - (p3 - p4)", "-(p4 - p3) - v4 - v4**3"')
+    template = "p1**2/2 + ((p1 - p2)**2 + (p2 - p3)**2 + (p3 - p4)**2)/2 + (v1**2 + v2**2 + v3**2 + v4**2)/2"
+    c = result(spec(tmp_path, '"p1", "p2", "p3", "p4", "v1", "v2", "v3", "v4"', f,
+                    f'property = "GAS"\nmethod = "template"\ntemplate = "{template}"\n'))
+    assert c.status.label == "pass", c.summary
+    assert c.evidence["decrease"] == "lasalle"
+
+
+def test_lasalle_on_an_eight_state_chain_with_a_free_mode(tmp_path):
+    # The same chain without the wall spring: the whole chain can drift (p_i = const, all equal),
+    # an invariant set in {V' = 0} besides the origin — never GAS.
+    f = ('"v1", "v2", "v3", "v4", "-(p1 - p2)", "-(p2 - p1) - (p2 - p3)", '
+         '"-(p3 - p2) - (p3 - p4)", "-(p4 - p3) - v4"')
+    template = "((p1 - p2)**2 + (p2 - p3)**2 + (p3 - p4)**2)/2 + (v1**2 + v2**2 + v3**2 + v4**2)/2"
+    c = result(spec(tmp_path, '"p1", "p2", "p3", "p4", "v1", "v2", "v3", "v4"', f,
+                    f'property = "GAS"\nmethod = "template"\ntemplate = "{template}"\n'))
+    assert c.status.label != "pass"

@@ -8,23 +8,55 @@ ideal I = <q_k, L_f q_k, L_f^2 q_k, ...>. If each coordinate x_j lies in the rad
 exactly: 1 is in <I, 1 - t x_j>, a Groebner basis over QQ), the complex variety — hence the real
 one — is {0}, and the loop is GAS. The seed proves its observer-based Rössler loop (Eqs. (82)-(83))
 this way.
+
+The Groebner bases come from FLINT's Buchberger (python-flint ``fmpz_mpoly_vec``: primitive
+integer polynomials, i.e. the ideal over QQ) under explicit work limits, so a hard ideal ends in
+"undecided" instead of a hang; sympy's ``groebner`` is the fallback for small loops (at most
+``max_states`` states) when the limits are hit.
 """
 
 from __future__ import annotations
 
+import math
+
 import sympy as sp
+from flint import fmpz_mpoly_ctx, fmpz_mpoly_vec
 
 from nlverify.certify.exact import ldl_factors
 from nlverify.certify.poly import lie_derivative, poly_to_expr, to_fraction
 
 __all__ = ["invariance_argument"]
 
+#: FLINT Buchberger limits: basis length, terms per polynomial, coefficient bits.
+LIMITS = (400, 4000, 4096)
 
-def invariance_argument(loop, blocks, *, depth: int = 3, max_states: int = 6) -> tuple[bool, str]:
+
+def _integer_dict(p) -> dict:
+    """A QQ ring element as {exponent: integer}, scaled by the lcm of the denominators."""
+    items = [(tuple(int(e) for e in k), to_fraction(v)) for k, v in p.items()]
+    scale = math.lcm(*(c.denominator for _, c in items)) if items else 1
+    return {k: int(c * scale) for k, c in items}
+
+
+def _unit_ideal_flint(polys: list, n: int, j: int) -> bool | None:
+    """Is 1 in <polys, 1 - t x_j> (t a new last variable)? None when the work limits are hit."""
+    ctx = fmpz_mpoly_ctx.get(tuple(f"x{i}" for i in range(n)) + ("t",), "degrevlex")
+    gens = [ctx.from_dict({k + (0,): c for k, c in d.items()}) for d in polys]
+    one = tuple([0] * (n + 1))
+    tx = tuple(1 if i in (j, n) else 0 for i in range(n + 1))
+    gens.append(ctx.from_dict({one: 1, tx: -1}))
+    basis, complete = fmpz_mpoly_vec(gens, ctx).buchberger_naive(limits=LIMITS)
+    if any(basis[i].is_constant() and not basis[i].is_zero() for i in range(len(basis))):
+        return True  # a nonzero constant in the ideal (valid whether or not the basis is complete)
+    return False if complete else None
+
+
+def invariance_argument(loop, blocks, *, depth: int | None = None, max_states: int = 6) -> tuple[bool, str]:
     """(True, why) when the largest invariant set in {V' = 0} is provably the origin; ``blocks``
-    are the exact (basis, Q) with -V' = sum_b z_b^T Q_b z_b."""
-    if loop.n > max_states:
-        return False, f"the invariance argument is limited to {max_states} states (Groebner bases)"
+    are the exact (basis, Q) with -V' = sum_b z_b^T Q_b z_b. ``depth`` (default max(3, n - 1),
+    what a linear observability argument needs) bounds the order of the Lie derivatives."""
+    if depth is None:
+        depth = max(3, loop.n - 1)
     R, gens = loop.ring, loop.gens
     qs = []
     for basis, Q in blocks:
@@ -50,12 +82,19 @@ def invariance_argument(loop, blocks, *, depth: int = 3, max_states: int = 6) ->
     frontier = list(qs)
     symbols = [sp.Symbol(n, real=True) for n in loop.names]
     t = sp.Dummy("t")
+    undecided = False
     for level in range(depth + 1):
-        exprs = [poly_to_expr(p, symbols) for p in generators if p]
+        polys = [_integer_dict(p) for p in generators if p]
         ok = True
-        for x in symbols:
-            G = sp.groebner(exprs + [1 - t * x], *symbols, t, order="grevlex", domain=sp.QQ)
-            if not (len(G.exprs) == 1 and G.exprs[0] == 1):
+        for j, x in enumerate(symbols):
+            unit = _unit_ideal_flint(polys, loop.n, j)
+            if unit is None and loop.n <= max_states:
+                exprs = [poly_to_expr(p, symbols) for p in generators if p]
+                G = sp.groebner(exprs + [1 - t * x], *symbols, t, order="grevlex", domain=sp.QQ)
+                unit = len(G.exprs) == 1 and G.exprs[0] == 1
+            if unit is None:
+                undecided = True
+            if not unit:
                 ok = False
                 break
         if ok:
@@ -64,5 +103,9 @@ def invariance_argument(loop, blocks, *, depth: int = 3, max_states: int = 6) ->
                           "invariant set in {V' = 0} is the origin (LaSalle)")
         frontier = [lie_derivative(p, loop.f, gens) for p in frontier]
         generators += [p for p in frontier if p]
+    if undecided:
+        return False, (f"the Groebner bases of the ideal of the factors of -V' and their Lie derivatives hit the "
+                       f"work limits {LIMITS} (basis length, terms, coefficient bits): the invariance argument "
+                       "is undecided")
     return False, (f"the ideal of the factors of -V' and their Lie derivatives up to order {depth} "
                    "has zeros besides the origin: the invariance argument does not close")
