@@ -19,6 +19,7 @@ import time
 
 import sympy as sp
 
+from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.spec.expr import sat
@@ -68,6 +69,8 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
 
 
 def check_energy(model: Model, claim: Claim) -> Finding:
+    if (refused := refuse_time_varying(model, "an energy-based Lyapunov certificate of the set-point")) is not None:
+        return refused
     from nlverify.claims.euler_lagrange import cached_bounds
     from nlverify.theory import energy as E
 

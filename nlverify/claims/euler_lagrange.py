@@ -16,6 +16,7 @@ from typing import Any
 
 import sympy as sp
 
+from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model, as_sympy
@@ -133,6 +134,8 @@ register(ClaimKind(
 
 # -- gain_conditions ----------------------------------------------------------------------------
 def check_gain_conditions(model: Model, claim: Claim) -> Finding:
+    if (refused := refuse_time_varying(model, "the proposition's gain conditions (set-point regulation)")) is not None:
+        return refused
     from nlverify.spec.el_controllers import ELControl
     from nlverify.theory.gain_conditions import evaluate_gain_conditions
 

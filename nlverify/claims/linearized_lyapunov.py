@@ -17,6 +17,7 @@ from typing import Any
 
 import sympy as sp
 
+from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.spec.printer import format_expr, format_matrix
@@ -38,6 +39,8 @@ def read_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
 
 
 def check_linearized_lyapunov(model: Model, claim: Claim) -> Finding:
+    if (refused := refuse_time_varying(model, "a Lyapunov function of the linearization")) is not None:
+        return refused
     plant, loop = model.plant, model.closed_loop
     system = AffineSystem(plant.states, plant.f, plant.G, plant.equilibrium, dict(model.parameters))
     outputs = None if plant.outputs is None else list(plant.outputs)

@@ -20,6 +20,7 @@ from typing import Any
 
 import sympy as sp
 
+from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import LTIData, Model
 from nlverify.spec.printer import format_matrix
@@ -336,6 +337,8 @@ def _kink(model: Model, which: str, law: bool = True) -> str | None:
 
 def check_hurwitz(model: Model, claim: Claim) -> Finding:
     which = claim.options["matrix"]
+    if which == "closed_loop" and (refused := refuse_time_varying(model, "the closed-loop Jacobian")) is not None:
+        return refused
     kink = _kink(model, which)
     if kink is not None:  # a Jacobian of |x| at 0 (sympy: sign(0) = 0) linearizes nothing
         return Finding(None, f"could not decide whether {which} is Hurwitz", {"matrix": which, "nonsmooth": kink},
@@ -380,6 +383,8 @@ def _coefficients(poly: sp.Poly) -> list[str]:
 
 
 def check_separation(model: Model, claim: Claim) -> Finding:
+    if (refused := refuse_time_varying(model, "the separation principle")) is not None:
+        return refused
     data = linear_data(model)
     loop = model.closed_loop
     J = sp.Matrix(model.numeric(loop.at_equilibrium(loop.jacobian())))

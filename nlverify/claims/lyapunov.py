@@ -26,6 +26,7 @@ from typing import Any
 
 import sympy as sp
 
+from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model, symbol
 from nlverify.spec.reader import Names, TableReader
@@ -229,6 +230,8 @@ def _failure(model: Model, prepared: Prepared, outcome) -> Finding:
 
 
 def check_lyapunov(model: Model, claim: Claim) -> Finding:
+    if (refused := refuse_time_varying(model, "a Lyapunov certificate of the equilibrium")) is not None:
+        return refused
     prepared = _prepare(model, claim.options)
     if isinstance(prepared, Finding):
         if prepared.evidence.get("closed_loop") == "not polynomial" and _smooth_applies(claim.options):

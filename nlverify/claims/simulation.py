@@ -4,7 +4,9 @@ Simulation confirms, it does not prove. ``pass`` for this kind means only "the s
 held for every one of these runs" (finitely many initial conditions and parameter samples, a
 floating-point integrator with its tolerances); it is never evidence for a stability claim.
 
-- ``converges``: every run ends within ``tolerance`` of the equilibrium X0 and stays there.
+- ``converges``: every run ends within ``tolerance`` of the equilibrium X0 and stays there
+  (for a time-varying tracking loop: of its desired trajectory X_d(t); likewise the balls of
+  ``bounded`` and ``diverges`` are centred on X_d(t) there).
 - ``tracks``: the output error ||y - y_d(t)|| ends within ``tolerance`` and stays (the tracking
   problem of Eqs. (1)-(5), e.g. computed torque, Eq. (34), following a sinusoid).
 - ``bounded``: every run is inside the ball of ``radius`` around X0 from ``after`` on (uniform
@@ -167,6 +169,11 @@ def read_simulation_options(reader: TableReader, model: Model) -> Mapping[str, A
             if reader.has(key):
                 raise reader.error(f"'{key}' only applies to expect = \"tracks\"", key)
 
+    if reader.has("certificate") and loop.time_varying:
+        raise reader.error("a certificate V(x) is not tested on a time-varying (tracking) closed loop: it has "
+                           "no equilibrium for V to certify", "certificate",
+                           suggestion="Drop the certificate; claim kind = \"tracking_error\" proves the "
+                                      "error dynamics.")
     if reader.has("certificate"):
         cert = reader.table("certificate")
         options["V"] = cert.expr("V", names)
@@ -290,7 +297,8 @@ def check_simulation(model: Model, claim: Claim) -> Finding:
     field = compile_field(model, sampled)
     eq_fn = compile_functions(model, list(loop.equilibrium), states, sampled)
     X0 = eq_fn(0.0, np.zeros((n, N)), P).T  # (N, n): the equilibrium may depend on sampled parameters
-    equilibrium_nominal = np.array([float(model.numeric(e)) for e in loop.equilibrium])
+    # a tracking loop's "equilibrium" is its desired trajectory X_d(t): nominal value at t = 0
+    equilibrium_nominal = np.array([float(model.numeric(e).xreplace({TIME: 0})) for e in loop.equilibrium])
 
     ens = integrate(field, x0, P, equilibrium_nominal if not sampled else X0.mean(axis=0),
                     opts["t_final"], samples=opts["samples"], method=opts["method"],
@@ -307,8 +315,12 @@ def check_simulation(model: Model, claim: Claim) -> Finding:
         target_label = "‖y − y_d(t)‖"
     else:
         Y = R = None
-        dist = distances(ens.X, X0[:, :, None], t)
-        target_label = "‖x − x*‖"
+        if loop.time_varying:  # measured from the desired trajectory X_d(t), sample by sample
+            dist = distances(ens.X, _along(eq_fn, ens, P).transpose(1, 0, 2), t)
+            target_label = "‖x − x_d(t)‖"
+        else:
+            dist = distances(ens.X, X0[:, :, None], t)
+            target_label = "‖x − x*‖"
 
     failed = np.zeros(N, dtype=bool)
     failed[list(ens.failed)] = True

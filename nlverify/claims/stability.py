@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.spec.printer import format_matrix
@@ -18,6 +19,8 @@ from nlverify.theory.smoothness import kink_at
 
 
 def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
+    if (refused := refuse_time_varying(model, "local exponential stability")) is not None:
+        return refused
     loop = model.closed_loop
     kink = kink_at(loop.f, dict(zip(loop.states, loop.equilibrium)), model.numeric)
     if kink is not None:  # sympy's Jacobian of |x| at 0 is sign(0) = 0: a linearization of nothing

@@ -15,12 +15,17 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-__all__ = ["Design", "LTIData", "Plant", "Controller", "ClosedLoop", "Model", "symbol", "as_sympy"]
+__all__ = ["Design", "LTIData", "Plant", "Controller", "ClosedLoop", "Model", "symbol", "as_sympy", "TIME"]
 
 
 def symbol(name: str) -> sp.Symbol:
     """The one way a spec name becomes a symbol: real-valued, so simplification may use it."""
     return sp.Symbol(name, real=True)
+
+
+#: The time symbol: references y_d(t) and tracking set-points q_d(t) are expressions of it; ``t`` is
+#: reserved in specs for exactly this. A closed loop whose field contains it is time-varying.
+TIME = sp.Symbol("t", real=True)
 
 
 def as_sympy(value: object) -> sp.Basic:
@@ -105,9 +110,14 @@ class Controller:
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """The autonomous closed loop dX/dt = F(X), X = (plant states, controller states).
+    """The closed loop dX/dt = F(X) (or F(t, X)), X = (plant states, controller states).
 
-    ``u`` is the applied input as a function of X; ``equilibrium`` is X0 with F(X0) = 0.
+    ``u`` is the applied input as a function of X (and t). For an autonomous loop
+    ``equilibrium`` is X0 with F(X0) = 0. A loop that tracks a reference q_d(t) (Eqs. (1)-(5)) is
+    time-varying: F contains ``TIME`` and has no equilibrium in general; there ``equilibrium``
+    holds the desired trajectory X_d(t) the loop is designed to follow (the x_d of Eq. (3)),
+    which is *not* assumed to be a solution: the ``tracking_error`` claim proves it is.
+    Engines built on an autonomous argument must check ``time_varying`` and refuse.
     """
 
     states: tuple[sp.Symbol, ...]
@@ -118,6 +128,11 @@ class ClosedLoop:
     @property
     def n(self) -> int:
         return len(self.states)
+
+    @property
+    def time_varying(self) -> bool:
+        """Whether F (or the applied u, or X_d) depends on t: no autonomous argument applies then."""
+        return any(TIME in m.free_symbols for m in (self.f, self.u, sp.ImmutableMatrix(list(self.equilibrium))))
 
     def jacobian(self) -> sp.ImmutableMatrix:
         """dF/dX (symbolic, parameters kept)."""

@@ -93,12 +93,17 @@ def describe_model(model: Model) -> ModelDocument:
     loop = model.closed_loop
     if loop is not None:
         eqs = [_equation(s.name, e, dot=True) for s, e in zip(loop.states, loop.f)]
+        # a tracking loop has no equilibrium: it shows its desired trajectory X_d(t) instead
+        label, mark, tex = (("desired trajectory", "<mi>d</mi>", "_{d}") if loop.time_varying
+                            else ("equilibrium", "<mo>*</mo>", "^*"))
+        sup = "msub" if loop.time_varying else "msup"
         eqs += [Equation(
-            text="equilibrium: " + ", ".join(f"{s.name} = {format_expr(v)}" for s, v in zip(loop.states, loop.equilibrium)),
+            text=f"{label}: " + ", ".join(f"{s.name} = {format_expr(v)}" for s, v in zip(loop.states, loop.equilibrium)),
             mathml="<mrow>" + "<mo>,</mo><mspace width='0.5em'/>".join(
-                equation_mathml(f"<msup>{symbol_mathml(s.name)}<mo>*</mo></msup>", expr_mathml(v))
+                equation_mathml(f"<{sup}>{symbol_mathml(s.name)}{mark}</{sup}>", expr_mathml(v))
                 for s, v in zip(loop.states, loop.equilibrium)) + "</mrow>",
-            latex=r",\quad ".join(f"{symbol_latex(s.name)}^* = {expr_latex(v)}"
+            latex=r",\quad ".join(f"{{{symbol_latex(s.name)}}}{tex} = {expr_latex(v)}" if loop.time_varying
+                                  else f"{symbol_latex(s.name)}^* = {expr_latex(v)}"
                                   for s, v in zip(loop.states, loop.equilibrium)),
         )]
         blocks.append(EquationBlock("Closed loop", "the plant with the control law substituted "

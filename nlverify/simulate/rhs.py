@@ -18,12 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from nlverify.model.system import ClosedLoop, Model, as_sympy
+from nlverify.model.system import TIME, ClosedLoop, Model, as_sympy
 
 __all__ = ["VectorizedField", "compile_functions", "compile_field", "simulated_system", "TIME"]
-
-#: The time symbol of references y_d(t); ``t`` is reserved in specs for exactly this.
-TIME = sp.Symbol("t", real=True)
 
 
 def _sat(x):

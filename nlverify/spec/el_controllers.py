@@ -2,15 +2,15 @@
 
 Every law works on the collocated outputs y = Bᵀ q, y' = Bᵀ q' (B the actuation matrix; B = I
 for a fully actuated arm) with the set-point error ỹ = Bᵀ (q − q_d); ``q_d`` is a configuration
-(n entries, constants). u* is the constant input that holds q_d: B u* = g(q_d), the gravity
+(n entries, constants; for ``computed_torque`` also a trajectory q_d(t), expressions of t). u* is the constant input that holds q_d: B u* = g(q_d), the gravity
 vector "evaluated at the desired position" of Eqs. (62)-(65).
 
 ==================  =====================================================  ====================
 kind                law                                                    controller states
 ==================  =====================================================  ====================
 pd_gravity          u = −Kp ỹ − Kd y' + B⁻¹ g(q)   (Takegaki–Arimoto)       none
-computed_torque     u = B⁻¹[D(q)(−Kp q̃ − Kd q') + C q' + g + R q' + F]      none
-                    (Eq. (34) with v = −Kp q̃ − Kd q')
+computed_torque     u = B⁻¹[D(q) v + C q' + g + R q' + F]                    none
+                    (Eq. (34)), v = q_d'' − Kp q̃ − Kd (q' − q_d')
 pid                 u = −Kp ỹ − Kd y' + v,  v' = −Ki ỹ     (Eqs. (58)-(59))  v
 pid_normalized      v' = −ε Ki ỹ / (1 + ‖ỹ‖)               (Eqs. (64)-(65))  v
 pid_saturated       v' = −Ki sat(ỹ)                         (Eqs. (66)-(67))  v
@@ -27,7 +27,9 @@ pd_observer         u = −Kd ê' − Kp ê [+ u*], ê' = w + Ld (ỹ − ê),  
 Notes on the derivations. The dirty-derivative controller's EL parameters of Eq. (57),
 V_c = ½ ϑᵀ Kd B_f⁻¹ ϑ + ½ ỹᵀ Kp ỹ − yᵀ u*, F_c = ½ qc'ᵀ Kd B_f⁻¹ A⁻¹ qc', give
 qc' = −A ϑ from Eq. (54) and u = −∂V_c/∂q_p = −Kp ỹ − Kd ϑ + u* from Eq. (55) (diagonal
-gains commute). Eq. (61) prints the normalized term with q̃', but the normalization of
+gains commute). Computed torque: with the cancellation q'' = v, the error e = q − q_d(t) obeys
+e'' = v − q_d''; v = q_d'' − Kp e − Kd e' gives e'' + Kd e' + Kp e = 0. The seed's text after
+Eq. (34) prints "− q̈_d", which would leave e'' + Kd e' + Kp e = −2 q̈_d (no tracking). Eq. (61) prints the normalized term with q̃', but the normalization of
 Koditschek that Tomei uses (and Kelly's Eq. (63)) acts on the position error; we use q̃.
 """
 
@@ -39,12 +41,12 @@ from dataclasses import dataclass
 import sympy as sp
 
 from nlverify.model.euler_lagrange import ELData
-from nlverify.model.system import Controller, Plant
+from nlverify.model.system import TIME, Controller, Plant
 from nlverify.spec.expr import sat
 from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
 
-__all__ = ["ELControl", "EL_CONTROLLER_KINDS", "build_controller"]
+__all__ = ["ELControl", "EL_CONTROLLER_KINDS", "TRACKING_KINDS", "build_controller"]
 
 
 @dataclass(frozen=True)
@@ -109,18 +111,31 @@ def _scalar(reader: TableReader, name: str, params: Names, why: str) -> sp.Expr:
     return reader.expr(name, params)
 
 
+#: The kinds whose law tracks a reference q_d(t) (the tracking problem of Eqs. (1)-(5)); every other
+#: kind regulates to a constant set-point, and its propositions say nothing about moving ones.
+TRACKING_KINDS = ("computed_torque",)
+
+
 def _set_point(reader: TableReader, el: ELData, params: Names) -> tuple[sp.Expr, ...]:
     if not reader.has("q_d"):
         reader.raw("q_d", None)
         return tuple(sp.Integer(0) for _ in el.q)
+    kind = reader.data.get("kind")
     value = reader.raw("q_d")
-    if isinstance(value, list):
+    if kind not in TRACKING_KINDS and isinstance(value, list):
         for i, item in enumerate(value):
             if isinstance(item, str) and "t" in _words(item):
-                raise reader.error("tracking set-points q_d(t) are not supported yet", "q_d", i,
-                                   suggestion="Give a constant configuration (numbers or parameter expressions).")
-    return tuple(reader.expr_list("q_d", Names(params.symbols, "parameters"), length=el.n,
-                                  what="one per coordinate: the desired configuration"))
+                raise reader.error(f"q_d depends on the time t (a tracking reference), and controller kind "
+                                   f"'{kind}' regulates to a constant set-point", "q_d", i,
+                                   suggestion=f"Use kind = {' or '.join(repr(k) for k in TRACKING_KINDS)} to track "
+                                              "q_d(t), or give a constant configuration (numbers or parameter "
+                                              "expressions).")
+    if kind in TRACKING_KINDS:
+        names = Names({**params.symbols, "t": TIME}, "parameters and the time t")
+        what = "one per coordinate: the desired configuration, constant or a trajectory q_d(t)"
+    else:
+        names, what = Names(params.symbols, "parameters"), "one per coordinate: the desired configuration"
+    return tuple(reader.expr_list("q_d", names, length=el.n, what=what))
 
 
 def _words(text: str) -> set[str]:
@@ -159,7 +174,11 @@ class _Signals:
         self.dy = Bt * self.dq
         self.e = Bt * self.q_tilde
         self.y_d = Bt * sp.Matrix(q_d)
-        self.plant_eq = tuple(q_d) + tuple(sp.Integer(0) for _ in el.q)
+        # exact derivatives of the reference (zero for a constant set-point)
+        self.dq_d = sp.Matrix(q_d).diff(TIME)
+        self.ddq_d = self.dq_d.diff(TIME)
+        self.dq_tilde = self.dq - self.dq_d
+        self.plant_eq = tuple(q_d) + tuple(self.dq_d)
 
 
 def _vec(names) -> sp.Matrix:
@@ -172,7 +191,9 @@ def _law_pd_gravity(el, s, k, x, o):
 
 
 def _law_computed_torque(el, s, k, x, o):
-    v = -k["kp"] * s.q_tilde - k["kd"] * s.dq
+    # q'' = v after the cancellation, so e = q - q_d obeys e'' = v - q_d'': the reference
+    # acceleration enters with a PLUS sign (the seed's text after Eq. (34) prints - q_d'')
+    v = s.ddq_d - k["kp"] * s.q_tilde - k["kd"] * s.dq_tilde
     tau = sp.Matrix(el.D) * v + sp.Matrix(el.C) * s.dq + sp.Matrix(el.g) + sp.Matrix(el.R) * s.dq + sp.Matrix(el.F)
     return None, sp.Matrix(el.B).inv() * tau, ()
 

@@ -114,6 +114,9 @@ def _check_equilibrium(model: Model, root: TableReader) -> None:
     """
     plant = model.plant
     loop = model.closed_loop
+    if loop is not None and loop.time_varying:
+        # a tracking loop has no equilibrium; that X_d(t) solves it is what tracking_error proves
+        return
     if loop is not None:
         field, states, point, what = loop.f, loop.states, loop.equilibrium, "closed loop"
     else:
