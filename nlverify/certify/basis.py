@@ -38,21 +38,24 @@ def gram_basis(support: Iterable[tuple[int, ...]], n: int, *, exclude_constant: 
     cands = half_box_candidates(supp, n)
     if exclude_constant and len(cands):
         cands = cands[cands.sum(axis=1) > 0]
-    possible = {tuple(r) for r in supp}
-    basis = [tuple(r) for r in cands]
+    if not len(cands):
+        return cands.reshape(-1, n)
+    # integer keys per exponent; a key collision (int64 wrap-around for very many variables) can
+    # only make a monomial look reachable, i.e. keep it: pruning stays conservative
+    base = 2 * int(max(cands.max(), supp.max() if supp.size else 0)) + 1
+    weights = base ** np.arange(n, dtype=np.int64)
+    possible = np.unique(supp @ weights) if len(supp) else np.zeros(0, np.int64)
+    basis = cands
     while True:
-        present = set(basis)
-        pair_sums: dict[tuple, int] = {}
-        for i, a in enumerate(basis):
-            for b in basis[i + 1:]:
-                s = tuple(x + y for x, y in zip(a, b))
-                pair_sums[s] = pair_sums.get(s, 0) + 1
-        kept = [z for z in basis
-                if tuple(2 * e for e in z) in possible or tuple(2 * e for e in z) in pair_sums]
-        if len(kept) == len(basis):
+        i, j = np.triu_indices(len(basis), 1)
+        pair = np.unique((basis[i] + basis[j]) @ weights) if len(i) else np.zeros(0, np.int64)
+        square = (2 * basis) @ weights
+        keep = np.isin(square, possible) | np.isin(square, pair)
+        if keep.all():
             break
-        basis = kept
-        del present
+        basis = basis[keep]
+        if not len(basis):
+            break
     return np.array(basis, dtype=np.int64).reshape(-1, n)
 
 

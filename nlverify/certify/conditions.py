@@ -28,6 +28,7 @@ from nlverify.certify.basis import clique_cover, gram_basis, sparse_bases
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import frac_to_qq, lie_derivative, monomials_of_degree, poly_terms
 from nlverify.certify.program import CONST, SOSProgram
+from nlverify.certify.symmetry import loop_group, split_bases
 
 __all__ = ["Region", "Setup", "Layout", "build_program", "template_parts"]
 
@@ -60,6 +61,7 @@ class Setup:
     region: Region | None = None
     decrease: str = "strict"      # strict | lasalle | level
     sparsity: str = "none"        # none | correlative (V and the Gram blocks follow cliques)
+    symmetry: bool = True         # sign-symmetry reduction (certify.symmetry); never changes soundness
 
 
 @dataclass
@@ -72,6 +74,7 @@ class Layout:
     phi: dict = field(default_factory=dict)                      # name -> [[var per k] per j]
     multiplier_grams: dict = field(default_factory=dict)         # name -> gram index
     level: Fraction | None = None
+    symmetry: object = None                                      # the SignGroup the program used
 
 
 def template_parts(expr: sp.Expr, unknowns: list[sp.Symbol], loop: PolynomialLoop, states) -> tuple:
@@ -133,6 +136,8 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
     n, R, gens = loop.n, loop.ring, loop.gens
     prog = SOSProgram(n)
     lay = Layout(level=level)
+    group = loop_group(loop, setup, fixed_v)  # exact; trivial when nothing is symmetric
+    lay.symmetry = group
     # V and its Lie derivative, both affine in the decision variables
     V: dict = {}
     Vdot: dict = {}
@@ -175,6 +180,7 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
                 sets.append(tuple(sorted(vs)))
             cliques = [set(c) for c in clique_cover(sets, n)]
             monos = [e for e in monos if any({j for j, k in enumerate(e) if k} <= c for c in cliques)]
+        monos = [e for e in monos if group.invariant(e)]  # the group average of V is a certificate too
         for e in monos:
             var = prog.variable(f"V{list(e)}")
             lay.v_vars.append((e, var))
@@ -189,8 +195,8 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
     _phi_into(pos, phi_v, n, -1, prog.var_names)
     def bases(support):
         if setup.sparsity == "correlative":
-            return sparse_bases(support, n)
-        return gram_basis(support, n, exclude_constant=True)
+            return split_bases(group, sparse_bases(support, n), support)
+        return split_bases(group, gram_basis(support, n, exclude_constant=True), support)
 
     prog.sos("positivity", pos, bases(pos.keys()))
     # decrease
@@ -206,17 +212,21 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
         # s (V - c) with s = z_s^T S z_s, s(0) = 0; deg s = deg(V') - deg(V), even, >= 2
         ds = max(2, ddot - dv + (ddot - dv) % 2)
         sbasis = np.array(monomials_of_degree(n, 1, ds // 2), dtype=np.int64).reshape(-1, n)
-        s_gram = prog.gram("decrease.s", sbasis)
-        lay.multiplier_grams["decrease.s"] = s_gram
         g = {e: c for e, c in (fixed_v or {}).items()}
         g[tuple([0] * n)] = g.get(tuple([0] * n), Fraction(0)) - level
-        multipliers.append((s_gram, g))
         support = set(dec)
-        for zs in sbasis:
-            for zs2 in sbasis:
-                for e in g:
-                    support.add(tuple(int(a + b + c) for a, b, c in zip(zs, zs2, e)))
-        basis = gram_basis(support, n, exclude_constant=True)
+        # s's Gram is block diagonal by character (blocks decrease.s#k; search merges them back
+        # into one block-diagonal decrease.s for the certificate)
+        for k, sb in enumerate(group.split(sbasis)):
+            s_gram = prog.gram("decrease.s" + (f"#{k}" if k else ""), sb)
+            if not k:
+                lay.multiplier_grams["decrease.s"] = s_gram
+            multipliers.append((s_gram, g))
+            for zs in sb:
+                for zs2 in sb:
+                    for e in g:
+                        support.add(tuple(int(a + b + c) for a, b, c in zip(zs, zs2, e)))
+        basis = split_bases(group, gram_basis(support, n, exclude_constant=True), support)
     else:
         basis = bases(dec.keys())
     prog.sos("decrease", dec, basis, multipliers)

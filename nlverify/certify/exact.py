@@ -16,7 +16,7 @@ import numpy as np
 from flint import fmpq
 
 __all__ = ["round_rational", "q", "project_gram", "project_grams", "is_psd", "gram_polynomial", "gram_identity",
-           "ldl_factors"]
+           "ldl_factors", "project_affine"]
 
 
 def q(value) -> fmpq:
@@ -39,78 +39,78 @@ def round_rational(x: float, denominator: int) -> fmpq:
     return fmpq(f.numerator, f.denominator)
 
 
-def _key(e) -> tuple[int, ...]:
-    return tuple(int(v) for v in e)
+def _pairs(basis) -> tuple[list[tuple[int, ...]], np.ndarray]:
+    """The distinct exponents z_i + z_j and, for every (i, j) in row-major order, which one it is
+    (integer keys in numpy; the exponents themselves stay exact integers)."""
+    b = np.asarray(basis, dtype=np.int64)
+    m = len(b)
+    if m == 0:
+        return [], np.zeros(0, dtype=np.int64)
+    b = b.reshape(m, -1)
+    sums = (b[:, None, :] + b[None, :, :]).reshape(m * m, -1)
+    base = int(sums.max()) + 1 if sums.size else 1
+    if base ** sums.shape[1] < 2**62:  # an exact, collision-free integer key per exponent
+        keys = sums @ (base ** np.arange(sums.shape[1], dtype=np.int64))
+        _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    else:  # too many variables for one int64 key: compare whole rows
+        _, first, inverse = np.unique(sums, axis=0, return_index=True, return_inverse=True)
+    exps = [tuple(int(v) for v in sums[k]) for k in first]
+    return exps, inverse.reshape(-1)
 
 
 def gram_polynomial(basis: np.ndarray, Q: list[list[fmpq]]) -> dict[tuple[int, ...], fmpq]:
     """z^T Q z as {exponent: coefficient}."""
-    out: dict[tuple[int, ...], fmpq] = {}
-    rows = [_key(r) for r in basis]
-    m = len(rows)
+    exps, inv = _pairs(basis)
+    m = len(Q)
+    acc = [fmpq(0)] * len(exps)
     for i in range(m):
+        row, base = Q[i], i * m
         for j in range(m):
-            if Q[i][j] != 0:
-                e = tuple(a + b for a, b in zip(rows[i], rows[j]))
-                out[e] = out.get(e, fmpq(0)) + Q[i][j]
-    return {e: v for e, v in out.items() if v != 0}
+            if row[j] != 0:
+                acc[inv[base + j]] += row[j]
+    return {e: v for e, v in zip(exps, acc) if v != 0}
 
 
 def project_gram(basis: np.ndarray, Q: list[list[fmpq]], target: dict[tuple[int, ...], fmpq]):
     """The Frobenius-nearest symmetric Q' with z^T Q' z = target; None if target has a monomial
     that no product z_i z_j reaches."""
-    rows = [_key(r) for r in basis]
-    m = len(rows)
-    pairs: dict[tuple[int, ...], list[tuple[int, int]]] = {}
-    for i in range(m):
-        for j in range(m):
-            e = tuple(a + b for a, b in zip(rows[i], rows[j]))
-            pairs.setdefault(e, []).append((i, j))
-    if any(e not in pairs for e, v in target.items() if v != 0):
-        return None
-    out = [[Q[i][j] for j in range(m)] for i in range(m)]
-    for i in range(m):  # symmetrize exactly first
-        for j in range(i + 1, m):
-            mean = (out[i][j] + out[j][i]) / 2
-            out[i][j] = out[j][i] = mean
-    for e, where in pairs.items():
-        have = sum((out[i][j] for i, j in where), fmpq(0))
-        residual = target.get(e, fmpq(0)) - have
-        if residual != 0:
-            share = residual / len(where)
-            for i, j in where:
-                out[i][j] += share
-    return out
+    out = project_grams([(basis, Q)], target)
+    return None if out is None else out[0]
 
 
 def project_grams(blocks, target):
     """Joint exact projection of several Gram blocks (a block-diagonal Gram matrix) onto
     {sum_b z_b^T Q_b z_b = target}: each residual is spread over every entry, in every block, that
     feeds its monomial. None if some target monomial is reached by no block."""
-    pairs: dict[tuple[int, ...], list[tuple[int, int, int]]] = {}
+    where: dict[tuple[int, ...], list[tuple[int, int]]] = {}  # exponent -> [(block, flat i*m+j)]
     out = []
     for b, (basis, Q) in enumerate(blocks):
-        rows = [_key(r) for r in basis]
-        m = len(rows)
-        M = [[Q[i][j] for j in range(m)] for i in range(m)]
-        for i in range(m):
+        m = len(Q)
+        M = [list(row) for row in Q]
+        for i in range(m):  # symmetrize exactly first
             for j in range(i + 1, m):
-                mean = (M[i][j] + M[j][i]) / 2
-                M[i][j] = M[j][i] = mean
+                if M[i][j] != M[j][i]:
+                    mean = (M[i][j] + M[j][i]) / 2
+                    M[i][j] = M[j][i] = mean
         out.append(M)
-        for i in range(m):
-            for j in range(m):
-                e = tuple(a + c for a, c in zip(rows[i], rows[j]))
-                pairs.setdefault(e, []).append((b, i, j))
-    if any(e not in pairs for e, v in target.items() if v != 0):
+        exps, inv = _pairs(basis)
+        order = np.argsort(inv, kind="stable")
+        bounds = np.searchsorted(inv[order], np.arange(len(exps) + 1))
+        for k, e in enumerate(exps):
+            where.setdefault(e, []).extend((b, int(f)) for f in order[bounds[k]:bounds[k + 1]])
+    if any(e not in where for e, v in target.items() if v != 0):
         return None
-    for e, where in pairs.items():
-        have = sum((out[b][i][j] for b, i, j in where), fmpq(0))
+    for e, entries in where.items():
+        have = fmpq(0)
+        for b, f in entries:
+            m = len(out[b])
+            have += out[b][f // m][f % m]
         residual = target.get(e, fmpq(0)) - have
         if residual != 0:
-            share = residual / len(where)
-            for b, i, j in where:
-                out[b][i][j] += share
+            share = residual / len(entries)
+            for b, f in entries:
+                m = len(out[b])
+                out[b][f // m][f % m] += share
     return out
 
 
@@ -223,3 +223,75 @@ def _scaled_dominance(Q: list[list[fmpq]]) -> bool:
         if not row[i] * dq[a] > off:
             return False
     return True
+
+
+def project_affine(rows: list[dict], rhs: list, values: list) -> list:
+    """The minimum-norm exact correction of ``values`` onto {c : sum_v rows[i][v] c_v = rhs[i]}.
+
+    ``rows`` map variable indices to rationals (Fraction or fmpq). The system splits into
+    connected components (rows sharing variables); a component whose rows already hold exactly
+    needs no correction (its minimum-norm correction is 0), and every other one is solved on its
+    own: c_S - A^T (A A^T)^-1 (A c_S - b) over independent rows of A (pivots of rref(A^T)).
+    Exact ``fmpq`` throughout; an inconsistent component is left as is (the exact check then
+    reports the identity that fails)."""
+    from flint import fmpq_mat
+
+    if not rows:
+        return list(values)
+    parent: dict[int, int] = {}
+
+    def find(v: int) -> int:
+        while parent.setdefault(v, v) != v:
+            parent[v] = parent[parent[v]]
+            v = parent[v]
+        return v
+
+    for r in rows:
+        vs = list(r)
+        for v in vs[1:]:
+            a, b = find(vs[0]), find(v)
+            if a != b:
+                parent[a] = b
+    comps: dict[int, list[int]] = {}
+    for i, r in enumerate(rows):
+        if r:
+            comps.setdefault(find(next(iter(r))), []).append(i)
+    out = list(values)
+    for members in comps.values():
+        res = []
+        for i in members:
+            acc = -q(rhs[i])
+            for v, c in rows[i].items():
+                if out[v] != 0:
+                    acc += q(c) * out[v]
+            res.append(acc)
+        if all(x == 0 for x in res):
+            continue
+        used = sorted({v for i in members for v in rows[i]})
+        col = {v: k for k, v in enumerate(used)}
+        A = fmpq_mat(len(members), len(used))
+        for a, i in enumerate(members):
+            for v, c in rows[i].items():
+                A[a, col[v]] = q(c)
+        R, rank = A.transpose().rref()
+        pivots, j = [], 0
+        for i in range(rank):
+            while j < R.ncols() and R[i, j] == 0:
+                j += 1
+            pivots.append(j)
+        if not pivots:
+            continue
+        AI = fmpq_mat(len(pivots), len(used))
+        r = fmpq_mat(len(pivots), 1)
+        for a, i in enumerate(pivots):
+            for v, c in rows[members[i]].items():
+                AI[a, col[v]] = q(c)
+            r[a, 0] = res[i]
+        try:
+            y = (AI * AI.transpose()).solve(r)
+        except ZeroDivisionError:
+            continue
+        corr = AI.transpose() * y
+        for k, v in enumerate(used):
+            out[v] = out[v] - corr[k, 0]
+    return out

@@ -144,15 +144,17 @@ def assemble(program: SOSProgram) -> SDPData:
                 keys = _keys(sums + np.array(e, dtype=np.int64), base)
                 # p + g s = zQz  ->  zQz - g s - A_c c = const
                 entries_g.append((keys, offsets[t] + i + j * ms, -float(coeff) * np.ones(ms * ms)))
-        poly_keys = np.array([_keys(np.array(e, dtype=np.int64).reshape(1, n), base)[0] for e in con.poly],
-                             dtype=np.int64)
+        # one vectorized pass: keys of every monomial of p, their rows, and whether a Gram reaches them
+        exps = np.array(list(con.poly), dtype=np.int64).reshape(-1, n)
+        poly_keys = _keys(exps, base) if len(exps) else np.zeros(0, np.int64)
         all_keys = np.concatenate([poly_keys] + [k for k, _, _ in entries_g]) if entries_g or len(poly_keys) else np.zeros(0, np.int64)
         uniq = np.unique(all_keys)
         gram_keys = np.unique(np.concatenate([k for k, _, _ in entries_g])) if entries_g else np.zeros(0, np.int64)
         b = np.zeros(len(uniq))
-        for key, (e, coeffs) in zip(poly_keys, con.poly.items()):
-            r = int(np.searchsorted(uniq, key))
-            if any(v != 0 for v in coeffs.values()) and not np.isin(key, gram_keys):
+        prow = np.searchsorted(uniq, poly_keys)
+        reached = np.isin(poly_keys, gram_keys)
+        for r, hit, coeffs in zip(prow.tolist(), reached.tolist(), con.poly.values()):
+            if not hit and any(v != 0 for v in coeffs.values()):
                 uncovered.append(con.name)
             for var, v in coeffs.items():
                 if var == CONST:

@@ -62,7 +62,7 @@ def _cone(Q, m: int, margin: float, relaxation: str) -> list:
 def solve(program: SOSProgram, data: SDPData, *, margin: float, relaxation: str = "sos",
           objective: tuple[dict[int, float], float] | None = None, max_iter: int = 100) -> SolverResult:
     """Find c and Gram blocks satisfying ``data``; minimise the Grams' traces (keeps them bounded)."""
-    import cvxpy as cp
+    import cvxpy as cp  # imported before the clock starts: a one-off per process, not solve time
 
     t0 = time.perf_counter()
     nc = len(program.var_names)

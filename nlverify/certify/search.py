@@ -17,10 +17,11 @@ import numpy as np
 from flint import fmpq
 
 from nlverify.certify.conditions import Setup, build_program
-from nlverify.certify.exact import is_psd, round_rational
+from nlverify.certify.exact import is_psd, project_affine, round_rational
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.program import CONST, assemble
 from nlverify.certify.sdp import solve
+from nlverify.certify.symmetry import describe, merge_blocks
 from nlverify.certify.verify import Candidate, Verdict, verify_candidate
 
 __all__ = ["Found", "SearchOutcome", "search", "MARGINS", "DENOMINATORS"]
@@ -53,10 +54,9 @@ def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
 
 
 def _reach(basis: np.ndarray) -> set:
-    if not len(basis):
-        return set()
-    sums = (basis[:, None, :] + basis[None, :, :]).reshape(-1, basis.shape[1])
-    return {tuple(int(v) for v in r) for r in np.unique(sums, axis=0)}
+    from nlverify.certify.exact import _pairs
+
+    return set(_pairs(basis)[0]) if len(basis) else set()
 
 
 def _reduce(basis: np.ndarray, Q: np.ndarray, tol: float = 1e-7):
@@ -86,8 +86,6 @@ def _project_linear(prog, values: list, grams: dict) -> list:
     minimum-norm rational correction c - A^T (A A^T)^-1 (A c + a0), as Peyrl & Parrilo do for
     Gram matrices. Without it, equalities such as c_1 = c_2 that the solver meets to 1e-9 would
     fail after independent rounding of c_1 and c_2."""
-    from flint import fmpq_mat
-
     rows, rhs = [], []
     for con in prog.constraints:
         reach = set()
@@ -107,41 +105,8 @@ def _project_linear(prog, values: list, grams: dict) -> list:
                 continue
             rows.append({var: c for var, c in coeffs.items() if var != CONST})
             rhs.append(-coeffs.get(CONST, Fraction(0)))
-    if not rows:
-        return values
-    used = sorted({v for r in rows for v in r})
-    col = {v: i for i, v in enumerate(used)}
-    A = fmpq_mat(len(rows), len(used))
-    for i, r in enumerate(rows):
-        for v, c in r.items():
-            A[i, col[v]] = fmpq(c.numerator, c.denominator)
-    # independent rows: pivot columns of A^T
-    R, rank = A.transpose().rref()
-    pivots, j = [], 0
-    for i in range(rank):
-        while j < R.ncols() and R[i, j] == 0:
-            j += 1
-        pivots.append(j)
-    if not pivots:
-        return values
-    AI = fmpq_mat(len(pivots), len(used))
-    r = fmpq_mat(len(pivots), 1)
-    for a, i in enumerate(pivots):
-        for k in range(len(used)):
-            AI[a, k] = A[i, k]
-        acc = -fmpq(rhs[i].numerator, rhs[i].denominator)
-        for k, v in enumerate(used):
-            acc += A[i, k] * values[v]
-        r[a, 0] = acc
-    try:
-        y = (AI * AI.transpose()).solve(r)
-    except ZeroDivisionError:
-        return values
-    corr = AI.transpose() * y
-    out = list(values)
-    for k, v in enumerate(used):
-        out[v] = values[v] - corr[k, 0]
-    return out
+    # per connected component, skipping those that already hold exactly (exact.project_affine)
+    return project_affine(rows, rhs, values)
 
 
 def _candidate(prog, lay, res, den: int, level=None, reduce: bool = False) -> Candidate:
@@ -164,6 +129,7 @@ def _candidate(prog, lay, res, den: int, level=None, reduce: bool = False) -> Ca
             basis, Q = _reduce(basis, Q)
         grams[g.name] = (basis, _round_gram(Q, den))
     rounded = _project_linear(prog, rounded, grams)
+    grams = merge_blocks(grams, lay.multiplier_grams)  # symmetry blocks of s: one matrix again
     for k, name in enumerate(prog.var_names):
         values[name] = rounded[k]
     for e, var in lay.v_vars:
@@ -190,8 +156,8 @@ def _float_v(prog, lay, res) -> dict:
 
 
 def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found | None:
-    prog, lay = build_program(loop, setup, fixed_v=fixed_v, level=level)
     t0 = time.perf_counter()
+    prog, lay = build_program(loop, setup, fixed_v=fixed_v, level=level)
     data = assemble(prog)
     outcome.timings["build"] = outcome.timings.get("build", 0.0) + time.perf_counter() - t0
     anchor_free = bool(lay.v_vars)
@@ -238,8 +204,10 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found
                 grams = dict(cand.grams)
                 grams.update(verdict.grams)
                 final = Candidate(cand.v_terms, cand.values, grams, level)
-                return Found(setup, final, verdict, {"margin": margin, "denominator": den,
-                                                     "face_reduced": on_face})
+                extra = {"margin": margin, "denominator": den, "face_reduced": on_face}
+                if not lay.symmetry.trivial:
+                    extra["symmetry"] = describe(lay.symmetry, p, len(lay.v_vars) if lay.v_vars else None)
+                return Found(setup, final, verdict, extra)
             tried.append(f"1/{den}{' (reduced basis)' if reduce else ''}: {verdict.problems[0]}")
         outcome.attempts.append(f"{label}: solver {res.status}; exact check failed after "
                                 f"rounding to denominators " + "; ".join(tried))

@@ -182,6 +182,8 @@ def _evidence_of(found, loop, decrease) -> dict:
         ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, loop.shift)) + ")"
     if found.candidate.level is not None:
         ev["level"] = str(found.candidate.level)
+    if found.extra.get("symmetry"):
+        ev["symmetry"] = found.extra["symmetry"]
     if found.setup.template is not None:
         unknowns = {n: str(found.candidate.values[n]) for n, _ in found.setup.template[1]}
         if unknowns:
@@ -195,6 +197,8 @@ def _summary(prop: str, found, decrease: str) -> str:
     rel = "" if found.setup.relaxation == "sos" else f", {found.setup.relaxation.upper()} relaxation"
     if found.setup.sparsity != "none":
         rel += f", {found.setup.sparsity} sparsity"
+    if found.extra.get("symmetry"):  # "sign symmetry: group of order 2^k = m (generators ...); ..."
+        rel += ", " + found.extra["symmetry"].split(" = ", 1)[0]
     what = {"GAS": "globally asymptotically stable", "exponential": "globally exponentially stable",
             "LAS": "locally asymptotically stable"}[prop]
     extra = ""
