@@ -3,6 +3,10 @@ x_i' = -x_i + 0.3 (x_{i+1}^3 - x_{i-1}^3), n = 2..10, at V degree 2 and 4 (full 
 correlative sparsity, SDSOS, DSOS).
 
     PYTHONPATH=. /work/venv/bin/python benchmarks/bench_sos.py [--max-n 10] [--budget 60]
+        [--min-n 2] [--degrees 2,4] [--cones sos+csp,sos,sdsos,dsos] [--symmetry on|off|both] [--no-peer]
+
+The sign-symmetry reduction (``certify.symmetry``) is on by default, as in ``nlverify check``;
+``--symmetry both`` times every row with and without it (cone column "+sym").
 
 ``sumofsquares`` (picos + cvxopt; ``pip install '.[bench]'``) is timed side by side on the global
 problems (``benchmarks/peer_sumofsquares.py``: build + solve seconds and its status); its column
@@ -72,7 +76,7 @@ def vdp():
 
 
 def run(name, loop, setup, peer_text="n/a"):
-    tag = setup.relaxation + ("+csp" if setup.sparsity != "none" else "")
+    tag = setup.relaxation + ("+csp" if setup.sparsity != "none" else "") + ("+sym" if setup.symmetry else "")
     t = time.perf_counter()
     out = search(loop, setup)
     total = time.perf_counter() - t
@@ -86,26 +90,45 @@ def run(name, loop, setup, peer_text="n/a"):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-n", type=int, default=10)
+    ap.add_argument("--min-n", type=int, default=2)
     ap.add_argument("--budget", type=float, default=60.0)
+    ap.add_argument("--degrees", default="2,4")
+    ap.add_argument("--cones", default="sos+csp,sos,sdsos,dsos")
+    ap.add_argument("--symmetry", choices=("on", "off", "both"), default="on")
+    ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--no-small", action="store_true", help="skip demo-2 and Van der Pol")
     args = ap.parse_args()
-    print("| problem | cone (+csp: correlative sparsity) | build s | solve s | exact s | total s | result | sumofsquares |")
+    syms = {"on": (True,), "off": (False,), "both": (True, False)}[args.symmetry]
+    cones = [(c.split("+")[0], "correlative" if c.endswith("+csp") else "none") for c in args.cones.split(",")]
+    global PEER
+    if args.no_peer:
+        PEER = False
+    print("| problem | cone (+csp: correlative sparsity, +sym: sign symmetry) | build s | solve s | exact s "
+          "| total s | result | sumofsquares |")
     print("|---|---|---|---|---|---|---|---|")
-    run("demo-2 GAS deg 2", demo2(), Setup("GAS", "sos", 2), peer("demo2", demo2_field(), 2, args.budget))
-    run("van der Pol ROA (quadratic)", vdp(), Setup("LAS", "quadratic", 2, region=Region(estimate=True)))
-    for degree in (2, 4):
-        for relax, sparsity in (("sos", "correlative"), ("sos", "none"), ("sdsos", "none"), ("dsos", "none")):
+    if not args.no_small:
+        for sym in syms:
+            run("demo-2 GAS deg 2", demo2(), Setup("GAS", "sos", 2, symmetry=sym),
+                peer("demo2", demo2_field(), 2, args.budget) if sym == syms[0] else "(above)")
+        for sym in syms:
+            run("van der Pol ROA (quadratic)", vdp(), Setup("LAS", "quadratic", 2, region=Region(estimate=True),
+                                                            symmetry=sym))
+    for degree in map(int, args.degrees.split(",")):
+        for relax, sparsity in cones:
             if degree == 2 and relax != "sos":
                 continue
-            for n in range(2, args.max_n + 1):
-                setup = Setup("GAS", "sos", degree, relax, sparsity=sparsity)
-                peer_text = "n/a"
-                if relax == "sos" and sparsity == "none":
-                    peer_text = peer(("chain", degree), chain_field(n), degree, args.budget)
-                total = run(f"chain n={n} deg {degree}", chain(n), setup, peer_text)
-                if total > args.budget and n < args.max_n:
-                    print(f"| chain deg {degree} {relax} {sparsity}: n > {n} skipped "
-                          f"(n = {n} took {total:.0f} s) |||||||")
-                    break
+            for sym in syms:
+                for n in range(args.min_n, args.max_n + 1):
+                    setup = Setup("GAS", "sos", degree, relax, sparsity=sparsity, symmetry=sym)
+                    peer_text = "n/a"
+                    if relax == "sos" and sparsity == "none":
+                        peer_text = (peer(("chain", degree), chain_field(n), degree, args.budget)
+                                     if sym == syms[0] else "(above)")
+                    total = run(f"chain n={n} deg {degree}", chain(n), setup, peer_text)
+                    if total > args.budget and n < args.max_n:
+                        print(f"| chain deg {degree} {relax} {sparsity} sym={sym}: n > {n} skipped "
+                              f"(n = {n} took {total:.0f} s) |||||||")
+                        break
 
 
 if __name__ == "__main__":
