@@ -15,16 +15,15 @@ from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from nlverify.certify.conditions import Setup
 from nlverify.certify.exact import q
 from nlverify.certify.loop import PolynomialLoop
-from nlverify.certify.poly import poly_from_terms, poly_to_expr
+from nlverify.certify.poly import poly_from_terms
 from nlverify.certify.verify import Candidate
 
 __all__ = ["FORMAT", "certificate_data", "write_certificate", "read_certificate", "CertificateFileError",
-           "setup_data"]
+           "setup_data", "recast_data", "recast_mismatch"]
 
 FORMAT = "nlverify-lyapunov-certificate/1"
 
@@ -52,11 +51,33 @@ def _terms_data(terms: dict) -> list:
 
 
 def _v_text(loop: PolynomialLoop, terms: dict) -> str:
-    from nlverify.spec.printer import format_expr
+    """V in spec syntax (a recast loop's s_j, v_j written as sin/cos of the angle)."""
+    return loop.display_text(poly_from_terms(loop.ring, terms))
 
-    symbols = [sp.Symbol(n, real=True) for n in loop.names]
-    p = poly_from_terms(loop.ring, terms)
-    return format_expr(poly_to_expr(p, symbols))
+
+def recast_data(loop: PolynomialLoop) -> list[dict]:
+    from nlverify.certify.trig import describe_recast, graph_facts
+
+    facts = graph_facts(loop)
+    return [{**r, "facts": [f.text for f in facts if f.name.endswith(f"[{r['angle']}]")]}
+            for r in describe_recast(loop)]
+
+
+def recast_mismatch(data: dict, loop: PolynomialLoop) -> str | None:
+    """Why a stored file's sin/cos recast is not this design's (None when it is the same).
+
+    The recast is also inside the hashed closed loop; this names the difference plainly."""
+    stored = data.get("recast", []) if isinstance(data, dict) else []
+    if not isinstance(stored, list):
+        return "the file's recast section is not a list"
+    want = recast_data(loop) if loop.recast else []
+    have = [(r.get("angle"), r.get("sin"), r.get("one_minus_cos")) for r in stored if isinstance(r, dict)]
+    need = [(r["angle"], r["sin"], r["one_minus_cos"]) for r in want]
+    if have != need or len(stored) != len(have):
+        def show(rows):
+            return ", ".join(f"{s} = sin({a}), {v} = 1 - cos({a})" for a, s, v in rows) or "no recast"
+        return f"the file has {show(have)}; the design needs {show(need)}"
+    return None
 
 
 def certificate_data(claim_id: str, spec_name: str, loop: PolynomialLoop, setup: Setup, cand: Candidate,
@@ -76,6 +97,7 @@ def certificate_data(claim_id: str, spec_name: str, loop: PolynomialLoop, setup:
                          "Q": [[str(x) for x in row] for row in Q]}
                   for name, (basis, Q) in sorted(cand.grams.items())},
         "level": None if cand.level is None else str(cand.level),
+        **({"recast": recast_data(loop)} if loop.recast else {}),
         "proof": list(facts),
         "search": {k: str(v) for k, v in sorted(extra.items())},
         "recheck": f"nlverify check {spec_name}",

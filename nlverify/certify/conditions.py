@@ -17,6 +17,7 @@ The same builder serves the search (unknowns as decision variables) and the solv
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -75,9 +76,22 @@ class Layout:
 
 
 def template_parts(expr: sp.Expr, unknowns: list[sp.Symbol], loop: PolynomialLoop, states) -> tuple:
-    """A template V(X) = V0 + sum_k u_k V_k as exact polynomials in error coordinates e = X - X0."""
-    at = {s: s + sp.Rational(v.numerator, v.denominator) for s, v in zip(states, loop.shift)}
-    e = sp.expand(as_sympy(expr).xreplace(at))
+    """A template V(X) = V0 + sum_k u_k V_k as exact polynomials in error coordinates e = X - X0.
+
+    For a recast loop the template may use sin/cos of the loop's angles (``certify.trig``); they
+    become the lifted variables s_j, 1 - v_j, and the parts are polynomials in the lifted ring."""
+    if loop.recast:
+        from nlverify.certify.loop import NotPolynomial
+        from nlverify.certify.trig import lift_expr
+
+        try:
+            e = lift_expr(expr, loop, states)
+        except NotPolynomial as exc:
+            raise sp.PolynomialError(str(exc)) from None
+        states = [sp.Symbol(n, real=True) for n in loop.names]
+    else:
+        at = {s: s + sp.Rational(v.numerator, v.denominator) for s, v in zip(states, loop.shift)}
+        e = sp.expand(as_sympy(expr).xreplace(at))
     parts = []
     rest = e
     for u in unknowns:
@@ -92,17 +106,20 @@ def _terms(expr: sp.Expr, states) -> dict:
     return {tuple(k): Fraction(int(v.p), int(v.q)) for k, v in P.as_dict().items()} if not P.is_zero else {}
 
 
-def _phi(prog: SOSProgram, name: str, n: int, K: int, support, keys=None) -> list[list[int]]:
+def _phi(prog: SOSProgram, name: str, n: int, K: int, support, keys=None, width: int | None = None) -> list[list[int]]:
     """eps_jk >= 0 for x_j^(2k), k = 1..K; the sum over k must be > 0 for each j. Only powers
     the polynomial can contain get a variable: any other eps_jk is forced to 0 by the matching,
-    and leaving it in would put a structural zero on the Gram diagonal (no interior point)."""
+    and leaving it in would put a structural zero on the Gram diagonal (no interior point).
+    ``width`` (> n for a recast loop): phi is in the first n variables (the original states)
+    only, never in the lifted s_j, v_j — that is what makes V p.d. in the original state."""
+    width = n if width is None else width
     out = []
     if keys is not None:  # the re-check: exactly the coefficients the certificate names
         K = max([K] + [int(key.rsplit("[", 1)[1].rstrip("]")) for key in keys if key.startswith(name + "[")])
     for j in range(n):
         ks = []
         for k in range(1, K + 1):
-            e = tuple(2 * k if i == j else 0 for i in range(n))
+            e = tuple(2 * k if i == j else 0 for i in range(width))
             if (e in support) if keys is None else (f"{name}[{j}][{k}]" in keys):
                 ks.append(prog.variable(f"{name}[{j}][{k}]", nonneg=True))
         out.append(ks)
@@ -126,11 +143,13 @@ def _phi_into(poly: dict, phi: list[list[int]], n: int, sign: int, prog_names: l
 
 
 def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = None,
-                  level: Fraction | None = None, phi_keys=None) -> tuple[SOSProgram, Layout]:
+                  level: Fraction | None = None, phi_keys=None, graph_keys=None) -> tuple[SOSProgram, Layout]:
     """The SOS program of a Lyapunov claim. ``fixed_v`` ({exponent: Fraction}) fixes V (local
     claims, and the re-check of a stored certificate); ``level`` is c for LAS; ``phi_keys`` (the
-    re-check) names the phi coefficients a certificate uses, instead of choosing them by support."""
+    re-check) names the phi coefficients a certificate uses, instead of choosing them by support;
+    ``graph_keys`` (the re-check of a recast loop) names its lambda values and sigma Grams."""
     n, R, gens = loop.n, loop.ring, loop.gens
+    ns = loop.n_states
     prog = SOSProgram(n)
     lay = Layout(level=level)
     # V and its Lie derivative, both affine in the decision variables
@@ -167,6 +186,10 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
         d = 2 if setup.method == "quadratic" else setup.degree
         dv = d
         monos = monomials_of_degree(n, 2, d)
+        if loop.recast:
+            # v_j = 1 - cos theta_j ~ theta_j^2 / 2 may enter linearly (the energy a (1 - cos theta));
+            # a linear x_i or s_j never can (V would not have a minimum at 0)
+            monos = [e for e in monomials_of_degree(n, 1, d) if sum(e) > 1 or any(e[ns + 1::2])]
         if setup.sparsity == "correlative":
             # V restricted to the cliques of the coupling graph of f (x_i with the variables of f_i)
             sets = []
@@ -183,7 +206,7 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
                 _add(Vdot, e2, var, c)
     dv = max(2, dv + (dv % 2))
     # positivity: V - phi_V = SOS
-    phi_v = _phi(prog, "phi_V", n, 1 if setup.property == "exponential" else dv // 2, set(V), phi_keys)
+    phi_v = _phi(prog, "phi_V", ns, 1 if setup.property == "exponential" else dv // 2, set(V), phi_keys, n)
     lay.phi["phi_V"] = phi_v
     pos = {e: dict(c) for e, c in V.items()}
     _phi_into(pos, phi_v, n, -1, prog.var_names)
@@ -192,13 +215,15 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
             return sparse_bases(support, n)
         return gram_basis(support, n, exclude_constant=True)
 
-    prog.sos("positivity", pos, bases(pos.keys()))
+    pos_mult: list = []
+    pos_support = set(pos) | _graph_multipliers(prog, lay, "positivity", pos, loop, pos_mult, set(pos), graph_keys)
+    prog.sos("positivity", pos, bases(pos_support), pos_mult)
     # decrease
     ddot = max((sum(e) for e in Vdot), default=2)
     ddot = max(2, ddot - ddot % 2)
     dec = {e: {k: -v for k, v in c.items()} for e, c in Vdot.items()}
     if setup.decrease != "lasalle":
-        phi_d = _phi(prog, "phi_dot", n, 1 if setup.property == "exponential" else ddot // 2, set(Vdot), phi_keys)
+        phi_d = _phi(prog, "phi_dot", ns, 1 if setup.property == "exponential" else ddot // 2, set(Vdot), phi_keys, n)
         lay.phi["phi_dot"] = phi_d
         _phi_into(dec, phi_d, n, -1, prog.var_names)
     multipliers = []
@@ -216,11 +241,95 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
             for zs2 in sbasis:
                 for e in g:
                     support.add(tuple(int(a + b + c) for a, b, c in zip(zs, zs2, e)))
+        support |= _graph_multipliers(prog, lay, "decrease", dec, loop, multipliers, support, graph_keys)
         basis = gram_basis(support, n, exclude_constant=True)
     else:
-        basis = bases(dec.keys())
+        support = set(dec) | _graph_multipliers(prog, lay, "decrease", dec, loop, multipliers, set(dec), graph_keys)
+        basis = bases(support)
     prog.sos("decrease", dec, basis, multipliers)
     return prog, lay
+
+
+_LAMBDA = re.compile(r"^(positivity|decrease)\.lambda\[([^\[\]]+\[[^\[\]]+\])\](\[[0-9, ]*\])$")
+_SIGMA = re.compile(r"^(positivity|decrease)\.sigma0?\[([^\[\]]+\[[^\[\]]+\])\]$")
+
+
+def _graph_multipliers(prog: SOSProgram, lay: Layout, cname: str, poly: dict, loop: PolynomialLoop,
+                       multipliers: list, support: set, keys=None) -> set:
+    """The Positivstellensatz terms of a recast loop (``certify.trig``):
+    p = sigma0 + sum_i sigma_i g_i + sum_j lambda_j h_j, with free polynomials lambda_j (their
+    coefficients are decision variables entering p linearly) and SOS sigma_i (Gram multipliers).
+    Returns the monomials those terms can produce (for the Newton-polytope basis of sigma0).
+
+    sigma_i = c_i + z^T S_i z with a scalar c_i >= 0 (``name.sigma0[fact]``, a decision variable)
+    and z of degree 1..(deg(p) - deg g_i)/2 without the constant (``name.sigma[fact]``, a Gram
+    multiplier): a restriction of the SOS cone (no constant-times-linear products), chosen so that
+    the terms c_i g_i of low degree (c_1 v is linear) sit in p's affine part, where the exact
+    projection of the rounded decision vector makes them cancel exactly — no Gram entry of the
+    main block can reach a linear monomial. lambda_j goes up to degree deg(p) - 2, where deg(p)
+    covers ``support`` (p and the other multipliers). Re-check (``keys``): exactly the lambda and
+    c_i values and sigma Grams the certificate names, each tied by its name to one of the facts
+    ``graph_facts`` derives from the loop — a file cannot bring facts of its own."""
+    if not loop.recast:
+        return set()
+    from nlverify.certify.trig import graph_facts
+
+    n = loop.n
+    facts = {f.name: f for f in graph_facts(loop)}
+    dp = max((sum(e) for e in support), default=2)
+    out: set = set()
+    lambdas: list = []   # (fact, exponent)
+    scalars: list = []   # fact
+    sigmas: list = []    # (fact, basis or None)
+    if keys is None:
+        for fact in facts.values():
+            if dp < fact.degree:
+                continue
+            if fact.kind == "equality":
+                lambdas += [(fact, m) for m in monomials_of_degree(n, 0, dp - fact.degree)]
+            else:
+                scalars.append(fact)
+                # sigma_i g_i must stay within the even degree the main Gram block reaches: an odd
+                # top degree of p has to cancel, and a PD sigma_i could never let it
+                half = (dp - dp % 2 - fact.degree) // 2
+                if half >= 1:
+                    sigmas.append((fact, np.array(monomials_of_degree(n, 1, half), dtype=np.int64).reshape(-1, n)))
+    else:
+        for key in sorted(keys):
+            m = _LAMBDA.match(key)
+            if m and m.group(1) == cname and m.group(2) in facts and facts[m.group(2)].kind == "equality":
+                e = tuple(int(x) for x in m.group(3).strip("[]").split(",") if x.strip())
+                if len(e) == n:
+                    lambdas.append((facts[m.group(2)], e))
+            m = _SIGMA.match(key)
+            if m and m.group(1) == cname and m.group(2) in facts and facts[m.group(2)].kind == "inequality":
+                if ".sigma0[" in key:
+                    scalars.append(facts[m.group(2)])
+                else:
+                    sigmas.append((facts[m.group(2)], None))
+    for fact, mono in lambdas:
+        var = prog.variable(f"{cname}.lambda[{fact.name}]{list(mono)}")
+        for e, c in fact.terms.items():
+            ee = tuple(a + b for a, b in zip(mono, e))
+            _add(poly, ee, var, -c)  # p - lambda h = SOS (the sign of a free lambda is immaterial)
+            out.add(ee)
+    for fact in scalars:
+        var = prog.variable(f"{cname}.sigma0[{fact.name}]", nonneg=True)
+        for e, c in fact.terms.items():
+            _add(poly, e, var, -c)  # p - c_i g_i = SOS
+            out.add(e)
+    for fact, basis in sigmas:
+        gname = f"{cname}.sigma[{fact.name}]"
+        t = prog.gram(gname, basis if basis is not None else np.zeros((0, n), dtype=np.int64))
+        lay.multiplier_grams[gname] = t
+        # p + g s = SOS with g = -g_i: p = SOS + sigma_i g_i
+        multipliers.append((t, {e: -c for e, c in fact.terms.items()}))
+        if basis is not None:
+            for a in basis:
+                for b in basis:
+                    for e in fact.terms:
+                        out.add(tuple(int(x + y + z) for x, y, z in zip(a, b, e)))
+    return out
 
 
 def positive_sums(lay: Layout) -> list[list[int]]:

@@ -29,6 +29,9 @@ def _jacobian(loop: PolynomialLoop) -> sp.Matrix:
 
 def disprove(loop: PolynomialLoop, prop: str) -> str | None:
     """A proven reason why the claimed stability property fails, or None."""
+    if loop.recast:
+        # the lifted field has equilibria off the graph of (sin, cos): none of these tests applies
+        return None
     A, F, symbols = _jacobian(loop)
     linear = all(sum(e) <= 1 for fi in loop.f for e in poly_terms(fi)) and \
         all(sum(e) == 0 for e in poly_terms(loop.multiplier))
@@ -88,7 +91,7 @@ def _eval_exact(p, point) -> Fraction:
 
 def counterexample(loop: PolynomialLoop, v_float: dict | None) -> dict | None:
     """A state where V' >= 0 for the candidate V (rounded to rationals), checked exactly."""
-    if not v_float:
+    if not v_float or loop.recast:  # a sample of the lifted space would leave the graph of sin/cos
         return None
     n = loop.n
     terms = {e: Fraction(c).limit_denominator(10**6) for e, c in v_float.items() if abs(c) > 1e-12}

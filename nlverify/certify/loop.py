@@ -6,7 +6,8 @@ coordinates e = X - X0, and turns a rational right-hand side into a polynomial o
 through by a common denominator D(e) that is proven positive everywhere. Trajectories of
 e' = D(e) F(e) are those of e' = F(e) traversed with a positive time change, so Lyapunov,
 asymptotic stability and region-of-attraction statements carry over (the SOSTOOLS demo-2 trick).
-Anything else (sin, cos, sqrt, abs, a denominator of unproven sign) is refused with the reason.
+Anything else (sin, cos, sqrt, abs, a denominator of unproven sign) is refused with the reason;
+sin/cos of states can instead be recast (``certify.trig``) on request.
 """
 
 from __future__ import annotations
@@ -44,17 +45,29 @@ class PolynomialLoop:
     multiplier: object
     multiplier_reason: str
     sha256: str
+    # sin/cos recast (``certify.trig``): (angle, sin variable, 1 - cos variable) per angle; the
+    # lifted variables come after the states in ``names``/``gens``; () for a polynomial loop
+    recast: tuple = ()
 
     @property
     def n(self) -> int:
+        """Variables of the ring (the states, then any recast s_j, v_j)."""
         return len(self.names)
+
+    @property
+    def n_states(self) -> int:
+        """The original state dimension (phi margins and regions live here)."""
+        return len(self.names) - 2 * len(self.recast)
 
     def canonical(self) -> dict:
         """The loop as plain data (sorted exponents, exact coefficients) — what the hash covers."""
         def terms(p):
             return [[list(e), str(c)] for e, c in sorted(poly_terms(p).items())]
-        return {"states": list(self.names), "equilibrium": [str(s) for s in self.shift],
-                "f": [terms(fi) for fi in self.f], "multiplier": terms(self.multiplier)}
+        out = {"states": list(self.names), "equilibrium": [str(s) for s in self.shift],
+               "f": [terms(fi) for fi in self.f], "multiplier": terms(self.multiplier)}
+        if self.recast:  # only then: the hashes of polynomial loops stay what they were
+            out["recast"] = [list(r) for r in self.recast]
+        return out
 
     def field_text(self) -> list[str]:
         from nlverify.certify.poly import poly_to_expr
@@ -62,6 +75,18 @@ class PolynomialLoop:
 
         symbols = [sp.Symbol(n, real=True) for n in self.names]
         return [format_expr(poly_to_expr(fi, symbols)) for fi in self.f]
+
+    def display_text(self, p) -> str:
+        """A ring element in spec syntax, recast variables written as sin/cos of their angle."""
+        from nlverify.certify.poly import poly_to_expr
+        from nlverify.spec.printer import format_expr
+
+        expr = poly_to_expr(p, [sp.Symbol(n, real=True) for n in self.names])
+        if self.recast:
+            from nlverify.certify.trig import display_expr
+
+            expr = display_expr(expr, self)
+        return format_expr(expr)
 
 
 def _hash(data: dict) -> str:
@@ -71,8 +96,11 @@ def _hash(data: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def polynomial_loop(model: Model) -> PolynomialLoop:
-    """The model's closed loop (or its plant, when it has no inputs) as a ``PolynomialLoop``."""
+def polynomial_loop(model: Model, *, recast_trig: bool = False) -> PolynomialLoop:
+    """The model's closed loop (or its plant, when it has no inputs) as a ``PolynomialLoop``.
+
+    ``recast_trig``: a loop with sin/cos of its states that is not rational is lifted by
+    ``certify.trig.trig_loop`` (s_j = sin theta_j, v_j = 1 - cos theta_j) instead of refused."""
     loop = model.closed_loop
     if loop is not None:
         states, field, point = loop.states, loop.f, loop.equilibrium
@@ -88,7 +116,17 @@ def polynomial_loop(model: Model) -> PolynomialLoop:
                                 "the exact engine shifts coordinates by rationals only")
         shift.append(Fraction(int(value.p), int(value.q)))
     exprs = [model.numeric(as_sympy(e)) for e in field]
-    return loop_from_field(states, exprs, shift)
+    try:
+        return loop_from_field(states, exprs, shift)
+    except NotPolynomial as exc:
+        if not recast_trig or not any(e.has(sp.sin, sp.cos) for e in exprs):
+            raise
+        from nlverify.certify.trig import trig_loop
+
+        try:
+            return trig_loop(states, exprs, shift)
+        except NotPolynomial as why:
+            raise NotPolynomial(f"{exc}; the sin/cos recast does not apply either: {why}") from None
 
 
 def loop_from_field(states, exprs, shift=None) -> PolynomialLoop:

@@ -257,18 +257,25 @@ def search(loop: PolynomialLoop, setup: Setup) -> SearchOutcome:
         return _search_local(loop, setup, outcome)
     # LAS with a degree-d V: a global certificate first (it covers every region), else the
     # linearization's quadratic V on a level set
-    modes = ["strict"] + (["lasalle"] if setup.property in ("GAS", "LAS") else [])
+    modes = ["strict"] + (["lasalle"] if setup.property in ("GAS", "LAS") and not loop.recast else [])
+    if loop.recast and setup.property in ("GAS", "LAS"):
+        outcome.attempts.append("LaSalle (semidefinite V') is not tried: its ideal argument is not "
+                                "available for sin/cos-recast loops")
     for mode in modes:
         s = replace(setup, region=None, decrease=mode)
         found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ")
         if found:
             outcome.found = found
             return outcome
+    if setup.property == "LAS" and loop.recast:
+        outcome.attempts.append("no global degree-%d certificate; the level-set route of a sin/cos-recast "
+                                "loop takes a given V (method = \"template\")" % setup.degree)
+        return outcome
     if setup.property == "LAS":
         outcome.attempts.append("no global degree-%d certificate; trying a quadratic V on a level set"
                                 % setup.degree)
         return _search_local(loop, setup, outcome)
-    if outcome.best_v is None:  # explain with the linearization's quadratic V, when there is one
+    if outcome.best_v is None and not loop.recast:  # explain with the linearization's quadratic V
         v, _ = quadratic_from_linearization(loop)
         if v is not None:
             outcome.best_v = {e: float(c) for e, c in v.items()}
@@ -344,7 +351,7 @@ def _search_local(loop, setup, outcome):
         if v is None:
             return outcome
     outcome.best_v = {e: float(c) for e, c in v.items()}
-    quadratic = all(sum(e) == 2 for e in v)
+    quadratic = all(sum(e) == 2 for e in v) and not any(any(e[loop.n_states:]) for e in v)
     P = _p_matrix(v, loop.n) if quadratic else None
     lam = float(np.max(np.linalg.eigvalsh(P))) if quadratic else float("nan")
     if not quadratic and setup.region is not None and not setup.region.estimate:

@@ -47,7 +47,7 @@ def verify_candidate(loop: PolynomialLoop, setup: Setup, cand: Candidate, *, pro
     problems0 = []
     keys = {k for k in cand.values if k.startswith("phi_")}
     bad = [k for k in keys if not re.fullmatch(r"phi_(V|dot)\[\d+\]\[[1-9]\d*\]", k)
-           or int(k.split("[")[1].rstrip("]")) >= loop.n]
+           or int(k.split("[")[1].rstrip("]")) >= loop.n_states]
     if bad:
         problems0.append(f"the certificate names unknown phi coefficients: {', '.join(sorted(bad)[:3])}")
     if setup.property == "exponential" and any(not k.endswith("[1]") for k in keys):
@@ -56,9 +56,22 @@ def verify_candidate(loop: PolynomialLoop, setup: Setup, cand: Candidate, *, pro
         b = np.asarray(basis)
         if len(Q) and (b.ndim != 2 or b.shape[1] != loop.n or (b < 0).any()):
             problems0.append(f"Gram {name}: its basis must be exponent rows of {loop.n} non-negative integers")
+    if loop.recast:
+        # what the lifted variables cannot do (certify.trig): LaSalle's ideal argument would ignore
+        # the graph; exponential needs V <= beta |x|^2, which a V in s, v does not state
+        if setup.decrease == "lasalle":
+            problems0.append("LaSalle's invariance argument is not available for sin/cos-recast loops")
+        if setup.property == "exponential":
+            problems0.append("exponential stability is not certified for sin/cos-recast loops")
+        graph = {k for k in list(cand.values) + list(cand.grams) if ".lambda[" in k or ".sigma" in k}
+    else:
+        graph = None
+        if any(".lambda[" in k or ".sigma" in k for k in list(cand.values) + list(cand.grams)):
+            problems0.append("the certificate has sin/cos-recast multipliers, but the closed loop is not recast")
     if problems0:
         return Verdict(False, (), tuple(problems0))
-    prog, lay = build_program(loop, setup, fixed_v=cand.v_terms, level=cand.level, phi_keys=keys)
+    prog, lay = build_program(loop, setup, fixed_v=cand.v_terms, level=cand.level, phi_keys=keys,
+                              graph_keys=graph)
     facts: list[str] = []
     problems: list[str] = []
     names = prog.var_names
@@ -150,8 +163,25 @@ def verify_candidate(loop: PolynomialLoop, setup: Setup, cand: Candidate, *, pro
         blocks = [checked[k] for k in sorted(checked) if k == "decrease.gram" or k.startswith("decrease.gram#")]
         ok, why = invariance_argument(loop, blocks)
         (facts if ok else problems).append(why)
+    if not problems and loop.recast:
+        from nlverify.certify.trig import graph_facts, recast_text
+
+        used = sorted(k for k in lay.multiplier_grams if ".sigma[" in k)
+        facts.append(recast_text(loop) + " (" + "; ".join(
+            f.text for f in graph_facts(loop)) + f"), proven on the graph of sin/cos; multipliers used: "
+            + (", ".join(used) if used else "none") + "; V' is the Lie derivative of the lifted field "
+            "(s' = c theta', c' = -s theta'), equal to dV/dt on the graph")
     if not problems and setup.decrease == "level":
-        region_facts, region_problems = region_check(cand.v_terms, cand.level, setup.region, loop.n)
+        from nlverify.certify.trig import uses_recast
+
+        v_terms = cand.v_terms
+        if loop.recast:
+            if uses_recast(v_terms, loop) and setup.region is not None and not setup.region.estimate:
+                problems.append("ball/box regions are checked for a V quadratic in the original states "
+                                "only; this V uses sin/cos (use region = { estimate = true })")
+                return Verdict(False, tuple(facts), tuple(problems), checked)
+        region_facts, region_problems = region_check(v_terms, cand.level, setup.region, loop.n,
+                                                     lifted=bool(loop.recast) and uses_recast(v_terms, loop))
         facts += region_facts
         problems += region_problems
     if not problems and setup.property == "exponential":
@@ -178,15 +208,16 @@ def _p_exact(v_terms: dict, n: int):
     return P
 
 
-def region_check(v_terms: dict, level: Fraction, region, n: int) -> tuple[list[str], list[str]]:
+def region_check(v_terms: dict, level: Fraction, region, n: int, *, lifted: bool = False) -> tuple[list[str], list[str]]:
     """The region inside the certified level set {V <= c}, exactly (quadratic V: balls by
-    c I - r^2 P >= 0; boxes by convexity of V and its values at the corners)."""
+    c I - r^2 P >= 0; boxes by convexity of V and its values at the corners). ``lifted``: V uses
+    recast sin/cos variables, so a quadratic form in them says nothing about balls in the states."""
     facts: list[str] = []
     problems: list[str] = []
     c = fmpq(level.numerator, level.denominator)
     facts.append(f"{{V <= {level}}} lies in the region of attraction (sublevel set of a radially "
                  "unbounded V on which V' < 0 except at the equilibrium)")
-    quadratic = all(sum(e) == 2 for e in v_terms)
+    quadratic = not lifted and all(sum(e) == 2 for e in v_terms)
     if not quadratic:
         if region is not None and not region.estimate:
             problems.append("ball/box regions are checked for quadratic V only")

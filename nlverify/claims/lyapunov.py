@@ -148,7 +148,9 @@ def _prepare(model: Model, options) -> Prepared | Finding:
     from nlverify.certify.loop import NotPolynomial, polynomial_loop
 
     try:
-        loop = polynomial_loop(model)
+        # sin/cos are recast (certify.trig) for the methods that search V in a ring; "quadratic"
+        # keeps the interval-arithmetic path of certify.smooth for non-polynomial loops
+        loop = polynomial_loop(model, recast_trig=options["method"] in ("sos", "template"))
     except NotPolynomial as exc:
         return Finding(None, "no Lyapunov certificate attempted", {"closed_loop": "not polynomial"}, str(exc))
     template = None
@@ -186,10 +188,15 @@ def _evidence_of(found, loop, decrease) -> dict:
         unknowns = {n: str(found.candidate.values[n]) for n, _ in found.setup.template[1]}
         if unknowns:
             ev["unknowns"] = unknowns
+    if loop.recast:
+        from nlverify.certify.trig import describe_recast, recast_text
+
+        ev["recast"] = recast_text(loop)
+        ev["recast_variables"] = [r["meaning"] for r in describe_recast(loop)]
     return ev
 
 
-def _summary(prop: str, found, decrease: str) -> str:
+def _summary(prop: str, found, decrease: str, loop=None) -> str:
     how = {"strict": "V' <= -phi(x) < 0", "lasalle": "V' <= 0 and LaSalle's invariance principle",
            "level": "V' < 0 on the level set"}[decrease]
     rel = "" if found.setup.relaxation == "sos" else f", {found.setup.relaxation.upper()} relaxation"
@@ -202,6 +209,10 @@ def _summary(prop: str, found, decrease: str) -> str:
         extra = "; the certificate is global, so the whole state space is in the region of attraction"
     if found.candidate.level is not None:
         extra = f"; {{V <= {found.candidate.level}}} is in the region of attraction"
+    if loop is not None and loop.recast:
+        from nlverify.certify.trig import recast_text
+
+        rel += "; " + recast_text(loop)
     return f"{what}: exact rational SOS certificate ({how}{rel}){extra}"
 
 
@@ -245,7 +256,7 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
     ev["timings_s"] = {k: round(v, 4) for k, v in outcome.timings.items()}
     if path is not None:
         ev["certificate"] = f"not stored yet: run nlverify certify {model.file}"
-    return Finding(True, _summary(found.setup.property, found, found.setup.decrease), ev)
+    return Finding(True, _summary(found.setup.property, found, found.setup.decrease, prepared.loop), ev)
 
 
 def _smooth_applies(options) -> bool:
@@ -275,6 +286,12 @@ def _check_stored(model: Model, claim: Claim, prepared: Prepared, path: Path) ->
         return Finding(False, f"the stored certificate cannot be read: {exc}",
                        {"certificate": rel, "recertify": again})
     loop, setup = prepared.loop, prepared.setup
+    from nlverify.certify.certificate import recast_mismatch
+
+    mismatch = recast_mismatch(data, loop)
+    if mismatch is not None:
+        return Finding(False, f"the stored certificate's sin/cos recast does not match the design: {mismatch}; "
+                              f"re-certify with: {again}", {"certificate": rel, "recertify": again})
     if data.get("closed_loop", {}).get("sha256") != loop.sha256:
         return Finding(False, "the stored certificate was made for a different closed loop (the design "
                               f"changed since it was certified); re-certify with: {again}",
@@ -327,7 +344,7 @@ def _check_stored(model: Model, claim: Claim, prepared: Prepared, path: Path) ->
     ev = _evidence_of(found, loop, decrease)
     ev["certificate"] = rel
     ev["checked"] = "re-verified exactly from the stored file, no solver"
-    return Finding(True, _summary(setup.property, found, decrease) + " (stored certificate)", ev)
+    return Finding(True, _summary(setup.property, found, decrease, loop) + " (stored certificate)", ev)
 
 
 @dataclass(frozen=True)
@@ -365,7 +382,7 @@ def certify_spec(spec) -> list[CertifyResult]:
                                 found.setup.decrease, list(found.verdict.facts), found.extra)
         write_certificate(path, data)
         results.append(CertifyResult(claim.id, path, True, _summary(found.setup.property, found,
-                                                                   found.setup.decrease)))
+                                                                   found.setup.decrease, prepared.loop)))
     return results
 
 

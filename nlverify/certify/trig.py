@@ -1,0 +1,217 @@
+"""sin/cos recast: a trigonometric closed loop as a polynomial one on the graph of (sin, cos).
+
+Issue 3, section 2 ("recast sin/cos with new variables s, c and s^2 + c^2 = 1"). A loop whose
+right-hand side, in error coordinates and after multiplying by a positive denominator, is a
+polynomial in the states x and in sin(theta_j), cos(theta_j) of single states theta_j is lifted to
+
+    x' = F(x, s, c),   s_j' = c_j theta_j',   c_j' = -s_j theta_j',
+
+a polynomial vector field on R^(n + 2k). We store v_j = 1 - c_j instead of c_j ("versine"):
+v_j' = s_j theta_j'. The shift by the constant 1 keeps the equilibrium at the origin of the lifted
+space (theta = 0 gives s = 0, v = 0), so V(0) = 0, Gram bases without a constant monomial and
+the phi margins work as for polynomial loops. Only the ring changes: it has the extra generators
+``s_<angle>`` and ``v_<angle>``.
+
+Arguments sin(k theta_j + sum ...) with integer k are expanded by the addition / multiple-angle
+formulas (``expand(trig=True)``). A constant phase is refused: sin(theta + 157/200) expands to
+cos(157/200) sin(theta) + sin(157/200) cos(theta), and sin(q), cos(q) are transcendental for
+every rational q != 0 (Lindemann), so the coefficients leave QQ, where every certificate lives.
+The same holds for an angle whose equilibrium value is not 0. (Phases that sympy evaluates
+exactly — multiples of pi/2 — are fine: sin(theta + pi/2) is cos(theta).)
+
+Semialgebraic facts on the graph G = {(x, sin theta, 1 - cos theta)} (theta = theta_j, s = s_j,
+v = v_j):
+
+    h  = s^2 + v^2 - 2 v = 0                 (s^2 + c^2 - 1 = 0)
+    g1 = v                       >= 0        (cos theta <= 1)
+    g2 = theta^2 - s^2           >= 0        |sin theta| <= |theta|: |sin t| = |int_0^t cos| <= |t|
+    g3 = theta s - theta^2 + theta^4/6 >= 0  theta sin theta >= theta^2 - theta^4/6: the left minus
+         the right is even in theta; for theta >= 0 it is theta * r(theta) with
+         r = sin t - t + t^3/6, r(0) = 0, r' = cos t - 1 + t^2/2 >= 0 (g4 below), so r >= 0
+    g4 = theta^2/2 - v           >= 0        cos theta >= 1 - theta^2/2: q = cos t - 1 + t^2/2 has
+         q(0) = 0 and q' = t - sin t, of the sign of t (by g2), so q has its minimum at 0
+
+(tests/test_sos_trig.py re-derives each of these symbolically.) A Positivstellensatz certificate
+p = sigma0 + sum_i sigma_i g_i + lambda h with SOS sigma_i and a free polynomial lambda, verified as
+an exact identity in QQ[x, s, v], proves p >= 0 on G — and G is where every trajectory lives:
+s_j(t) = sin(theta_j(t)), v_j(t) = 1 - cos(theta_j(t)) solve the lifted equations.
+
+Why this gives Lyapunov stability in the ORIGINAL state x: write W(x) = V(x, sin theta, 1 - cos
+theta). The margins phi(x) = sum_j sum_k eps_jk x_j^(2k) are in the original states only (never in
+s or v), so V - phi_V >= 0 on G means W(x) >= phi_V(x): W is positive definite and radially
+unbounded in x (a V periodic in theta alone could never be: phi_V in theta forbids that). On G the
+lifted Lie derivative of V equals dW/dt, so -L_f V - phi_dot >= 0 on G means dW/dt <= -phi_dot(x) < 0
+for x != 0. W is C^1 (a polynomial of smooth functions), hence the classical Lyapunov theorem
+applies to W on R^n. That V - phi_V is nonnegative only modulo h is harmless: h = 0 holds at every
+point of G, in particular along every trajectory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import sympy as sp
+
+from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field
+from nlverify.model.system import as_sympy
+
+__all__ = ["trig_loop", "Fact", "graph_facts", "lift_expr", "recast_text", "display_expr", "uses_recast",
+           "describe_recast"]
+
+
+@dataclass(frozen=True)
+class Fact:
+    """One valid fact on the graph: ``poly`` (exponent -> Fraction) is = 0 or >= 0."""
+
+    name: str
+    kind: str           # "equality" | "inequality"
+    terms: dict         # {exponent: Fraction} in the lifted ring
+    text: str           # in spec syntax, in terms of sin/cos of the angle
+
+    @property
+    def degree(self) -> int:
+        return max(sum(e) for e in self.terms)
+
+
+def _symbols(loop: PolynomialLoop) -> list[sp.Symbol]:
+    return [sp.Symbol(n, real=True) for n in loop.names]
+
+
+def graph_facts(loop: PolynomialLoop) -> list[Fact]:
+    """h = 0 and g1..g4 >= 0 for every recast angle (see the module docstring for the proofs)."""
+    out = []
+    names = list(loop.names)
+    for angle, sname, vname in loop.recast:
+        t, s, v = (sp.Symbol(x, real=True) for x in (angle, sname, vname))
+        syms = [sp.Symbol(x, real=True) for x in names]
+        rows = [("equality", "h", s**2 + v**2 - 2 * v, f"sin({angle})^2 + cos({angle})^2 - 1 = 0"),
+                ("inequality", "g1", v, f"1 - cos({angle}) >= 0"),
+                ("inequality", "g2", t**2 - s**2, f"{angle}^2 - sin({angle})^2 >= 0"),
+                ("inequality", "g3", t * s - t**2 + t**4 / 6,
+                 f"{angle}*sin({angle}) - {angle}^2 + {angle}^4/6 >= 0"),
+                ("inequality", "g4", t**2 / 2 - v, f"cos({angle}) - 1 + {angle}^2/2 >= 0")]
+        for kind, tag, expr, text in rows:
+            P = sp.Poly(expr, *syms, domain=sp.QQ)
+            terms = {tuple(k): Fraction(int(c.p), int(c.q)) for k, c in P.as_dict().items()}
+            out.append(Fact(f"{tag}[{angle}]", kind, terms, text))
+    return out
+
+
+def recast_text(loop: PolynomialLoop) -> str:
+    """The report-level phrase: which relation and how many inequalities the proof may use."""
+    facts = graph_facts(loop)
+    k = sum(1 for f in facts if f.kind == "inequality")
+    return f"sin/cos recast: s^2+c^2=1 and {k} valid inequalities"
+
+
+def display_expr(expr: sp.Expr, loop: PolynomialLoop) -> sp.Expr:
+    """A lifted-ring expression back in the spec's terms: s -> sin(theta), v -> 1 - cos(theta)."""
+    sub = {}
+    for angle, sname, vname in loop.recast:
+        t = sp.Symbol(angle, real=True)
+        sub[sp.Symbol(sname, real=True)] = sp.sin(t)
+        sub[sp.Symbol(vname, real=True)] = 1 - sp.cos(t)
+    return expr.xreplace(sub)
+
+
+def _angle_of(arg: sp.Expr, states) -> sp.Symbol | None:
+    return arg if arg in states else None
+
+
+def _lift(expr: sp.Expr, states, where: str) -> tuple[sp.Expr, dict]:
+    """``expr`` with sin(theta) -> s, cos(theta) -> 1 - v; returns (lifted, {theta: (s, v)})."""
+    e = as_sympy(expr)
+    if e.has(sp.Float):
+        e = sp.nsimplify(e, rational=True)
+    if e.has(sp.sin, sp.cos):
+        e = sp.expand(e, trig=True)
+    found: dict = {}
+    for a in sp.preorder_traversal(e):
+        if isinstance(a, (sp.sin, sp.cos)):
+            arg = a.args[0]
+            if not arg.free_symbols:
+                raise NotPolynomial(
+                    f"{where} contains {a}, a transcendental constant (sin/cos of a nonzero rational is "
+                    "never rational), which the exact engine cannot represent over QQ: put the angle's "
+                    "equilibrium at 0 (sin/cos of theta - theta0 with theta0 != 0 expand into such "
+                    "constants), or use method = \"quadratic\" with a region (interval arithmetic)")
+            theta = _angle_of(arg, states)
+            if theta is None:
+                raise NotPolynomial(
+                    f"{where} contains {a}: only sin/cos of a single state (and sums / integer multiples "
+                    "of states, expanded by the addition formulas) are recast")
+            found[theta] = True
+    return e, found
+
+
+def trig_loop(states, exprs, shift) -> PolynomialLoop:
+    """The lifted polynomial loop of a closed loop with sin/cos of its states (NotPolynomial if not)."""
+    states = tuple(states)
+    shift = tuple(shift)
+    at = {s: s + sp.Rational(v.numerator, v.denominator) for s, v in zip(states, shift)}
+    lifted, angles = [], {}
+    for s, e in zip(states, exprs):
+        e2, found = _lift(as_sympy(e).xreplace(at), states, f"d{s.name}/dt (in error coordinates)")
+        lifted.append(e2)
+        angles.update(found)
+    if not angles:
+        raise NotPolynomial("no sin/cos of a state to recast")
+    order = [s for s in states if s in angles]
+    taken = {s.name for s in states}
+    recast, sub, extra_syms, extra_f = [], {}, [], []
+    for theta in order:
+        sname, vname = f"s_{theta.name}", f"v_{theta.name}"
+        while sname in taken or vname in taken:
+            sname, vname = sname + "_", vname + "_"
+        taken |= {sname, vname}
+        S, Vv = sp.Symbol(sname, real=True), sp.Symbol(vname, real=True)
+        recast.append((theta.name, sname, vname))
+        sub[sp.sin(theta)] = S
+        sub[sp.cos(theta)] = 1 - Vv
+        extra_syms += [S, Vv]
+    rhs = [sp.expand(e.xreplace(sub)) for e in lifted]
+    for theta, (_, sname, vname) in zip(order, recast):
+        dtheta = rhs[states.index(theta)]
+        S, Vv = sp.Symbol(sname, real=True), sp.Symbol(vname, real=True)
+        extra_f += [sp.expand((1 - Vv) * dtheta), sp.expand(S * dtheta)]
+    try:
+        base = loop_from_field(states + tuple(extra_syms), rhs + extra_f)
+    except NotPolynomial as exc:
+        raise NotPolynomial(f"after the sin/cos recast: {exc}") from None
+    draft = PolynomialLoop(base.names, shift, base.ring, base.gens, base.f, base.multiplier,
+                           base.multiplier_reason, "", tuple(recast))
+    from nlverify.certify.loop import _hash
+
+    return PolynomialLoop(base.names, shift, base.ring, base.gens, base.f, base.multiplier,
+                          base.multiplier_reason, _hash(draft.canonical()), tuple(recast))
+
+
+def lift_expr(expr: sp.Expr, loop: PolynomialLoop, states) -> sp.Expr:
+    """A template V(X) in the lifted variables of ``loop`` (error coordinates), or NotPolynomial."""
+    states = tuple(states)
+    at = {s: s + sp.Rational(v.numerator, v.denominator) for s, v in zip(states, loop.shift)}
+    e, found = _lift(as_sympy(expr).xreplace(at), states, "the template")
+    recast = {a: (sn, vn) for a, sn, vn in loop.recast}
+    sub = {}
+    for theta in found:
+        if theta.name not in recast:
+            raise NotPolynomial(f"the template uses sin/cos of {theta.name}, which the dynamics do not "
+                                "(only the loop's angles are recast)")
+        sn, vn = recast[theta.name]
+        sub[sp.sin(theta)] = sp.Symbol(sn, real=True)
+        sub[sp.cos(theta)] = 1 - sp.Symbol(vn, real=True)
+    return sp.expand(e.xreplace(sub))
+
+
+def uses_recast(terms: dict, loop: PolynomialLoop) -> bool:
+    """Whether a polynomial (exponent -> coeff) involves any s_j or v_j."""
+    k = loop.n_states
+    return any(any(e[k:]) for e in terms)
+
+
+def describe_recast(loop: PolynomialLoop) -> list[dict]:
+    """The recast as plain data for certificates and evidence."""
+    return [{"angle": a, "sin": s, "one_minus_cos": v, "meaning": f"{s} = sin({a}), {v} = 1 - cos({a})"}
+            for a, s, v in loop.recast]
+
