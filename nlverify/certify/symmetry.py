@@ -145,7 +145,8 @@ def sign_group(f, n: int) -> SignGroup:
 
 def loop_group(loop, setup, fixed_v=None) -> SignGroup:
     """The sign symmetries the Lyapunov program of ``setup`` may use: of the loop's f, fixing every
-    monomial of a fixed or template V, and flipping no coordinate whose box region is asymmetric."""
+    monomial of a fixed or template V and of a recast loop's graph facts, and flipping no
+    coordinate whose box region is asymmetric."""
     n = loop.n
     if not getattr(setup, "symmetry", True):
         return SignGroup(n)
@@ -160,6 +161,13 @@ def loop_group(loop, setup, fixed_v=None) -> SignGroup:
         fixed += list(v0)
         for _, terms in parts:
             fixed += list(terms)
+    if getattr(loop, "recast", ()):
+        # a sin/cos recast loop: the graph facts (s^2 + c^2 = 1, the inequalities) must be
+        # invariant too, so every monomial they use is fixed (e.g. 1 - cos and theta*sin)
+        from nlverify.certify.trig import graph_facts
+
+        for fact in graph_facts(loop):
+            fixed += list(fact.terms)
     region = setup.region
     if region is not None and region.box is not None:
         # a box [a, b] is mapped to itself by x_i -> -x_i only when a = -b; an asymmetric side
