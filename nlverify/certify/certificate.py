@@ -81,7 +81,8 @@ def recast_mismatch(data: dict, loop: PolynomialLoop) -> str | None:
 
 
 def certificate_data(claim_id: str, spec_name: str, loop: PolynomialLoop, setup: Setup, cand: Candidate,
-                     decrease: str, facts: list[str], extra: dict) -> dict:
+                     decrease: str, facts: list[str], extra: dict, shell=None) -> dict:
+    """``setup`` holds the claim's settings; ``shell`` the (r^2, R^2) a shell certificate was found on."""
     coords = "error coordinates e = X - X0" if any(loop.shift) else "the states (equilibrium at 0)"
     data = {
         "format": FORMAT,
@@ -97,6 +98,7 @@ def certificate_data(claim_id: str, spec_name: str, loop: PolynomialLoop, setup:
                          "Q": [[str(x) for x in row] for row in Q]}
                   for name, (basis, Q) in sorted(cand.grams.items())},
         "level": None if cand.level is None else str(cand.level),
+        **({"shell": [str(shell[0]), str(shell[1])]} if shell else {}),
         **({"recast": recast_data(loop)} if loop.recast else {}),
         "proof": list(facts),
         "search": {k: str(v) for k, v in sorted(extra.items())},

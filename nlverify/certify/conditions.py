@@ -8,6 +8,12 @@ positive definite and radially unbounded):
     GAS strict   -L_f V - phi_dot = z^T Q z                        V' <= -phi_dot  (Lyapunov)
     GAS lasalle  -L_f V = z^T Q z  (+ the invariance argument of ``lasalle``)
     LAS level c  -L_f V - phi_dot + s (V - c) = z^T Q z, s SOS     V' < 0 on {0 < V <= c}
+    LAS shell    (a free degree-d V; 0 < r < R; |x| over the states)
+                 -L_f V - phi_dot + s1 (|x|^2 - R^2) = SOS               V' < 0 on the ball B_R
+                 V - 1 - gap + s3 (R^2 - |x|^2) = SOS                    {V <= 1} inside B_R
+                 1 - V + s2 (|x|^2 - r^2) = SOS,  s1, s2, s3 SOS         B_r inside {V <= 1}
+                 All three are linear in V for fixed r, R (no V-s iteration): {V <= 1} is compact,
+                 invariant and in the region of attraction, and contains the ball of radius r.
 
 f here is D*F (``loop.multiplier``): D > 0, so every sign statement about L_f V holds for F too.
 ``exponential`` is the quadratic case: eps x^T x <= V <= beta x^T x and V' <= -eps x^T x.
@@ -60,9 +66,10 @@ class Setup:
     relaxation: str = "sos"
     template: tuple | None = None  # (V0 terms, ((name, Vk terms), ...)) in error coordinates
     region: Region | None = None
-    decrease: str = "strict"      # strict | lasalle | level
+    decrease: str = "strict"      # strict | lasalle | level | shell
     sparsity: str = "none"        # none | correlative (V and the Gram blocks follow cliques)
     symmetry: bool = True         # sign-symmetry reduction (certify.symmetry); never changes soundness
+    shell: tuple[Fraction, Fraction] | None = None  # (r^2, R^2) of decrease = "shell"
 
 
 @dataclass
@@ -253,6 +260,8 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
                         support.add(tuple(int(a + b + c) for a, b, c in zip(zs, zs2, e)))
         support |= _graph_multipliers(prog, lay, "decrease", dec, loop, multipliers, support, graph_keys)
         basis = split_bases(group, gram_basis(support, n, exclude_constant=True), support)
+    elif setup.decrease == "shell":
+        basis = _shell_conditions(prog, lay, group, V, dec, n, ns, ddot, dv, setup.shell, multipliers)
     else:
         support = set(dec) | _graph_multipliers(prog, lay, "decrease", dec, loop, multipliers, set(dec), graph_keys)
         basis = bases(support)
@@ -340,6 +349,51 @@ def _graph_multipliers(prog: SOSProgram, lay: Layout, cname: str, poly: dict, lo
                     for e in fact.terms:
                         out.add(tuple(int(x + y + z) for x, y, z in zip(a, b, e)))
     return out
+
+
+#: {V <= 1} must stay strictly inside B_R: V >= 1 + SHELL_GAP outside it.
+SHELL_GAP = Fraction(1, 1000)
+
+
+def _shell_conditions(prog, lay, group, V: dict, dec: dict, n: int, ns: int, ddot: int, dv: int,
+                      radii: tuple[Fraction, Fraction], multipliers: list) -> list:
+    """The shell conditions (module docstring): adds "outer" and "inner", returns the decrease
+    basis and puts s1 into ``multipliers``. The multipliers of the balls are fixed polynomials
+    times SOS s_k, so everything stays linear in V."""
+    r2, R2 = radii
+    zero = tuple([0] * n)
+    norm2 = {tuple(2 if k == j else 0 for k in range(n)): Fraction(1) for j in range(ns)}
+
+    def ball(c2: Fraction, sign: int) -> dict:  # sign (|x|^2 - c2)
+        g = {e: sign * v for e, v in norm2.items()}
+        g[zero] = -sign * c2
+        return g
+
+    def multiplier(name: str, g: dict, degree: int, constant: bool):
+        sb = np.array(monomials_of_degree(n, 0 if constant else 1, degree // 2), dtype=np.int64).reshape(-1, n)
+        t = prog.gram(name, sb)
+        lay.multiplier_grams[name] = t
+        reach = {tuple(int(a + b + c) for a, b, c in zip(z1, z2, e)) for z1 in sb for z2 in sb for e in g}
+        return (t, g), reach
+
+    # V' < 0 on B_R: s1(0) = 0 (the polynomial vanishes at 0), deg s1 = deg V' - 2
+    m1, reach = multiplier("decrease.s", ball(R2, 1), max(2, ddot - 2), constant=False)
+    multipliers.append(m1)
+    support = set(dec) | reach
+    basis = split_bases(group, gram_basis(support, n, exclude_constant=True), support)
+    # {V <= 1} inside B_R
+    outer = {e: dict(c) for e, c in V.items()}
+    _add(outer, zero, CONST, -(1 + SHELL_GAP))
+    m3, reach3 = multiplier("outer.s", ball(R2, -1), max(0, dv - 2), constant=True)
+    sup3 = set(outer) | reach3
+    prog.sos("outer", outer, split_bases(group, gram_basis(sup3, n, exclude_constant=False), sup3), [m3])
+    # B_r inside {V <= 1}
+    inner = {e: {k: -v for k, v in c.items()} for e, c in V.items()}
+    _add(inner, zero, CONST, Fraction(1))
+    m2, reach2 = multiplier("inner.s", ball(r2, 1), max(0, dv - 2), constant=True)
+    sup2 = set(inner) | reach2
+    prog.sos("inner", inner, split_bases(group, gram_basis(sup2, n, exclude_constant=False), sup2), [m2])
+    return basis
 
 
 def positive_sums(lay: Layout) -> list[list[int]]:

@@ -171,6 +171,8 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found
                                 "(V or V' contains no pure power of it)")
         return None
     anchor = 1.0 if anchor_free else 1e-3
+    if setup.decrease == "shell":  # V is normalized by its level 1: the anchor must not fight B_r <= {V <= 1}
+        anchor = 1e-4 / max(1.0, float(setup.shell[1]))
     # the anchors only steer the solver away from the trivial V = 0; the exact check asks > 0
     prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(anchor)) for grp in positive_sums(lay)]
     # Plan: an interior point on the full bases; else the boundary point (margin 0), whose
@@ -242,7 +244,10 @@ def search(loop: PolynomialLoop, setup: Setup) -> SearchOutcome:
     if setup.property == "LAS":
         outcome.attempts.append("no global degree-%d certificate; trying a quadratic V on a level set"
                                 % setup.degree)
-        return _search_local(loop, setup, outcome)
+        _search_local(loop, setup, outcome)
+        if setup.degree > 2 and setup.region is not None and setup.region.box is None:
+            _search_shell(loop, setup, outcome)
+        return outcome
     if outcome.best_v is None and not loop.recast:  # explain with the linearization's quadratic V
         v, _ = quadratic_from_linearization(loop)
         if v is not None:
@@ -364,6 +369,64 @@ def _search_local(loop, setup, outcome):
     if found:
         outcome.found = _with_ball(found, P, lam)
     return outcome
+
+
+#: R / r ratios tried by the shell search (V' < 0 on B_R, B_r inside {V <= 1} inside B_R).
+SHELL_RATIOS = (1.06, 1.15, 1.35, 1.8, 3.0)
+SHELL_SECONDS = 30.0
+
+
+def _shell_found(loop, setup, outcome, r2: Fraction) -> Found | None:
+    for k in SHELL_RATIOS:
+        R2 = Fraction(float(r2) * k * k).limit_denominator(10**6)
+        s = replace(setup, decrease="shell", shell=(r2, R2), sparsity="none")
+        found = _attempt(loop, s, outcome, tag=f"degree-{setup.degree} V on the shell r^2 = {float(r2):.4g}, "
+                                               f"R^2 = {float(R2):.4g}, ")
+        if found:
+            extra = dict(found.extra)
+            extra["ball_radius_squared"] = r2
+            return Found(found.setup, found.candidate, found.verdict, extra)
+    return None
+
+
+def _search_shell(loop, setup, outcome) -> None:
+    """LAS with a free degree-d V (``conditions._shell_conditions``): for a ball claim the quadratic
+    route could not prove, the claimed radius; for an estimate, radii growing from the quadratic
+    estimate's ball while they are proven (a larger proven ball replaces the quadratic result)."""
+    if loop.recast:
+        return
+    region = setup.region
+    start = time.perf_counter()
+    if region is not None and region.ball is not None:
+        if outcome.found is None:
+            found = _shell_found(loop, setup, outcome, Fraction(region.ball) ** 2)
+            if found:
+                outcome.found = found
+        return
+    base = outcome.found.extra.get("ball_radius_squared") if outcome.found else None
+    r2 = None if base is None else Fraction(base)
+    if r2 is None:  # no quadratic estimate to grow from: a small ball first
+        found = _shell_found(loop, setup, outcome, Fraction(1, 100))
+        if not found:
+            return
+        outcome.found, r2 = found, Fraction(1, 100)
+    bad = None  # smallest radius^2 that failed
+    for _ in range(8):  # grow the radius by 15 % until a failure, then bisect twice
+        if time.perf_counter() - start > SHELL_SECONDS:
+            outcome.attempts.append(f"shell search stopped after {SHELL_SECONDS:g} s")
+            return
+        if bad is None:
+            trial = r2 * Fraction(529, 400)  # (1.15)^2
+        else:
+            trial = (r2 + bad) / 2
+            if bad - r2 < r2 / 50:
+                return
+        trial = Fraction(trial).limit_denominator(10**6)
+        found = _shell_found(loop, setup, outcome, trial)
+        if found:
+            outcome.found, r2 = found, trial
+        else:
+            bad = trial
 
 
 def _p_matrix(v: dict, n: int) -> np.ndarray:

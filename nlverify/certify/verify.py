@@ -68,6 +68,8 @@ def verify_candidate(loop: PolynomialLoop, setup: Setup, cand: Candidate, *, pro
         graph = None
         if any(".lambda[" in k or ".sigma" in k for k in list(cand.values) + list(cand.grams)):
             problems0.append("the certificate has sin/cos-recast multipliers, but the closed loop is not recast")
+    if setup.decrease == "shell":
+        problems0 += _shell_problems(loop, setup)
     if problems0:
         return Verdict(False, (), tuple(problems0))
     prog, lay = build_program(loop, setup, fixed_v=cand.v_terms, level=cand.level, phi_keys=keys,
@@ -184,10 +186,34 @@ def verify_candidate(loop: PolynomialLoop, setup: Setup, cand: Candidate, *, pro
                                                      lifted=bool(loop.recast) and uses_recast(v_terms, loop))
         facts += region_facts
         problems += region_problems
+    if not problems and setup.decrease == "shell":
+        r2, R2 = setup.shell
+        facts.append(f"V' < 0 on the ball |e|^2 <= {R2} except at 0 (decrease), V >= 1 + gap outside it "
+                     f"(outer), so {{V <= 1}} is compact, invariant and in the region of attraction; the ball "
+                     f"|e|^2 <= {r2} (radius about {float(r2) ** 0.5:.4g}) lies in {{V <= 1}} (inner)")
     if not problems and setup.property == "exponential":
         if any(sum(e) != 2 for e in cand.v_terms) or any(sum(e) for e in _terms(loop.multiplier)):
             problems.append("exponential stability needs a quadratic V and a polynomial right-hand side")
     return Verdict(not problems, tuple(facts), tuple(problems), checked)
+
+
+def _shell_problems(loop: PolynomialLoop, setup: Setup) -> list[str]:
+    """What a shell certificate's radii must satisfy before its conditions mean anything."""
+    if setup.property != "LAS":
+        return ["a shell certificate proves LAS only"]
+    if loop.recast:
+        return ["shell certificates are for polynomial loops (not sin/cos-recast ones)"]
+    if setup.shell is None:
+        return ["the shell certificate has no radii"]
+    r2, R2 = setup.shell
+    if not (0 < r2 < R2):
+        return [f"the shell radii must satisfy 0 < r^2 < R^2 (got {r2}, {R2})"]
+    region = setup.region
+    if region is not None and region.box is not None:
+        return ["box regions are not checked by shell certificates"]
+    if region is not None and region.ball is not None and Fraction(region.ball) ** 2 > r2:
+        return [f"the claimed ball (radius {region.ball}) is larger than the certified one (r^2 = {r2})"]
+    return []
 
 
 def _terms(p) -> dict:

@@ -187,6 +187,10 @@ def _evidence_of(found, loop, decrease) -> dict:
         ev["level"] = str(found.candidate.level)
     if found.extra.get("symmetry"):
         ev["symmetry"] = found.extra["symmetry"]
+    if found.setup.shell is not None:
+        r2, R2 = found.setup.shell
+        ev["shell"] = {"inner_radius_squared": str(r2), "outer_radius_squared": str(R2),
+                       "inner_radius": f"{float(r2) ** 0.5:.6g}"}
     if found.setup.template is not None:
         unknowns = {n: str(found.candidate.values[n]) for n, _ in found.setup.template[1]}
         if unknowns:
@@ -201,7 +205,8 @@ def _evidence_of(found, loop, decrease) -> dict:
 
 def _summary(prop: str, found, decrease: str, loop=None) -> str:
     how = {"strict": "V' <= -phi(x) < 0", "lasalle": "V' <= 0 and LaSalle's invariance principle",
-           "level": "V' < 0 on the level set"}[decrease]
+           "level": "V' < 0 on the level set",
+           "shell": f"degree-{found.setup.degree} V, V' < 0 on a ball containing {{V <= 1}}"}[decrease]
     rel = "" if found.setup.relaxation == "sos" else f", {found.setup.relaxation.upper()} relaxation"
     if found.setup.sparsity != "none":
         rel += f", {found.setup.sparsity} sparsity"
@@ -210,10 +215,13 @@ def _summary(prop: str, found, decrease: str, loop=None) -> str:
     what = {"GAS": "globally asymptotically stable", "exponential": "globally exponentially stable",
             "LAS": "locally asymptotically stable"}[prop]
     extra = ""
-    if prop == "LAS" and decrease != "level":
+    if prop == "LAS" and decrease not in ("level", "shell"):
         extra = "; the certificate is global, so the whole state space is in the region of attraction"
     if found.candidate.level is not None:
         extra = f"; {{V <= {found.candidate.level}}} is in the region of attraction"
+    if decrease == "shell":
+        extra = (f"; {{V <= 1}} is in the region of attraction and contains the ball of radius about "
+                 f"{float(found.setup.shell[0]) ** 0.5:.4g}")
     if loop is not None and loop.recast:
         from nlverify.certify.trig import recast_text
 
@@ -312,7 +320,7 @@ def _check_stored(model: Model, claim: Claim, prepared: Prepared, path: Path) ->
     decrease = data.get("decrease")
     # which decrease modes prove which property: a level-set (local) proof never proves GAS
     allowed = {"GAS": ("strict", "lasalle"), "exponential": ("strict",),
-               "LAS": ("strict", "lasalle", "level")}[setup.property]
+               "LAS": ("strict", "lasalle", "level", "shell")}[setup.property]
     if decrease not in allowed or (decrease == "level") != (cand.level is not None):
         return Finding(False, f"the stored certificate's decrease mode {decrease!r} (level {cand.level}) "
                               f"cannot prove {setup.property}; re-certify with: {again}",
@@ -320,13 +328,20 @@ def _check_stored(model: Model, claim: Claim, prepared: Prepared, path: Path) ->
     # The file's decrease mode must be one that proves the claimed property (as in the search):
     # a level set proves only LAS, and LaSalle's principle proves asymptotic, not exponential,
     # stability. Without this an edited file made a local certificate pass a GAS claim.
-    allowed = {"GAS": ("strict", "lasalle"), "LAS": ("strict", "lasalle", "level"),
+    allowed = {"GAS": ("strict", "lasalle"), "LAS": ("strict", "lasalle", "level", "shell"),
                "exponential": ("strict",)}[setup.property]
     if decrease not in allowed:
         return Finding(False, f"the stored certificate's decrease mode {decrease!r} does not prove "
                               f"{setup.property} (it needs {' or '.join(allowed)}); re-certify with: {again}",
                        {"certificate": rel, "decrease": decrease, "recertify": again})
     setup = replace(setup, decrease=decrease)
+    if decrease == "shell":
+        try:
+            r2, R2 = (Fraction(str(x)) for x in data["shell"])
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            return Finding(False, f"the stored shell certificate has no valid radii; re-certify with: {again}",
+                           {"certificate": rel, "recertify": again})
+        setup = replace(setup, shell=(r2, R2))
     if setup.template is not None:
         v0, parts = setup.template
         expect: dict = dict(v0)
@@ -386,7 +401,8 @@ def certify_spec(spec) -> list[CertifyResult]:
         found = outcome.found
         # the settings recorded are the claim's (the search may have switched the decrease mode)
         data = certificate_data(claim.id, spec.model.file, prepared.loop, prepared.setup, found.candidate,
-                                found.setup.decrease, list(found.verdict.facts), found.extra)
+                                found.setup.decrease, list(found.verdict.facts), found.extra,
+                                shell=found.setup.shell)
         write_certificate(path, data)
         results.append(CertifyResult(claim.id, path, True, _summary(found.setup.property, found,
                                                                    found.setup.decrease, prepared.loop)))

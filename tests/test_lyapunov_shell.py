@@ -1,0 +1,107 @@
+"""LAS with a free degree-d V on a shell (certify.conditions._shell_conditions), against
+independent truth: the reverse-time Van der Pol oscillator, whose region of attraction is bounded
+by the (unstable) limit cycle of the forward oscillator."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from nlverify.pipeline import verify_files
+
+pytestmark = pytest.mark.solver
+
+SPEC = """[design]
+name = "vdp"
+[plant]
+kind = "ode"
+states = ["x1", "x2"]
+f = ["-x2", "x1 + (x1**2 - 1)*x2"]
+"""
+
+CLAIM = """
+[[claims]]
+id = "{id}"
+kind = "lyapunov"
+property = "LAS"
+method = "{method}"
+{extra}
+"""
+
+
+def _claims(tmp_path: Path, *claims: tuple[str, str, str]):
+    path = tmp_path / "vdp.toml"
+    path.write_text(SPEC + "".join(CLAIM.format(id=i, method=m, extra=e) for i, m, e in claims))
+    design = verify_files([path]).designs[0]
+    assert design.spec_error is None, design.spec_error
+    return path, {c.id: c for c in design.claims}
+
+
+def _limit_cycle_distance() -> float:
+    """The closest point of the forward Van der Pol limit cycle to the origin (by simulation)."""
+    sol = solve_ivp(lambda t, x: [x[1], -x[0] + (1 - x[0] ** 2) * x[1]], [0, 40], [2.0, 0.0],
+                    max_step=0.01, rtol=1e-10, atol=1e-12)
+    x = sol.y[:, sol.t > 20]
+    return float(np.min(np.hypot(x[0], x[1])))
+
+
+def _v(text: str):
+    import sympy as sp
+
+    x1, x2 = sp.symbols("x1 x2")
+    from nlverify.spec.expr import parse_expression
+
+    V = parse_expression(text, {"x1": x1, "x2": x2})
+    f = sp.Matrix([-x2, x1 + (x1**2 - 1) * x2])
+    Vdot = (sp.Matrix([V]).jacobian([x1, x2]) * f)[0]
+    return sp.lambdify((x1, x2), V, "numpy"), sp.lambdify((x1, x2), Vdot, "numpy")
+
+
+def test_quartic_v_enlarges_the_proven_ball_and_stays_inside_the_true_region(tmp_path):
+    _, c = _claims(tmp_path, ("quad", "quadratic", "region = { estimate = true }"),
+                   ("quartic", "sos", "degree = 4\nregion = { estimate = true }"))
+    assert c["quad"].status.label == "pass" and c["quartic"].status.label == "pass"
+    ev = c["quartic"].evidence
+    assert ev["decrease"] == "shell"
+    r_quartic = float(ev["shell"]["inner_radius"])
+    r_quadratic = float(c["quad"].evidence["proof"][-1].split("radius about ")[1].split(")")[0])
+    assert r_quartic > r_quadratic * 1.03
+    assert r_quartic < _limit_cycle_distance()  # a proven ball can never reach the limit cycle
+    # the certificate's inequalities, sampled (a property check, independent of the exact proof)
+    V, Vdot = _v(ev["V"])
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-3, 3, size=(20000, 2))
+    r2 = np.sum(pts**2, axis=1)
+    assert np.all(V(pts[r2 <= r_quartic**2, 0], pts[r2 <= r_quartic**2, 1]) <= 1 + 1e-12)
+    inside = (V(pts[:, 0], pts[:, 1]) <= 1) & (r2 > 1e-6)
+    assert inside.sum() > 1000 and np.all(Vdot(pts[inside, 0], pts[inside, 1]) < 0)
+
+
+def test_a_ball_beyond_the_limit_cycle_never_passes(tmp_path):
+    _, c = _claims(tmp_path, ("big", "sos", "degree = 4\nregion = { ball = 1.6 }"))
+    assert c["big"].status.label != "pass"
+
+
+def test_stored_shell_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
+    from nlverify.claims.lyapunov import certify_spec
+    from nlverify.spec.loader import load_spec
+
+    path, _ = _claims(tmp_path, ("ball", "sos", 'degree = 4\nregion = { ball = 1.15 }\n'
+                                 'certificate = "certificates/vdp-shell.json"'))
+    assert [r.ok for r in certify_spec(load_spec(path))] == [True]
+    cert = tmp_path / "certificates" / "vdp-shell.json"
+    original = json.loads(cert.read_text())
+    assert original["decrease"] == "shell" and len(original["shell"]) == 2
+    _, c = _claims(tmp_path, ("ball", "sos", 'degree = 4\nregion = { ball = 1.15 }\n'
+                              'certificate = "certificates/vdp-shell.json"'))
+    assert c["ball"].status.label == "pass" and "no solver" in c["ball"].evidence["checked"]
+    for r2, R2 in ((original["shell"][0], "100"), ("9", original["shell"][1]), ("1", original["shell"][1])):
+        data = dict(original, shell=[r2, R2])
+        cert.write_text(json.dumps(data))
+        _, c = _claims(tmp_path, ("ball", "sos", 'degree = 4\nregion = { ball = 1.15 }\n'
+                                  'certificate = "certificates/vdp-shell.json"'))
+        assert c["ball"].status.label == "fail", (r2, R2)
