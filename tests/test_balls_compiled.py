@@ -15,7 +15,8 @@ import pytest
 import sympy as sp
 from flint import arb, ctx
 
-from nlverify.theory.balls import ArbEvaluator, MatrixArbEvaluator, Program, Unsupported, int_power
+from nlverify.theory.balls import (ArbEvaluator, MatrixArbEvaluator, Program, TaylorArbEvaluator, Unsupported,
+                                    int_power)
 
 x, y, z = sp.symbols("x y z")
 VARS = (x, y, z)
@@ -195,3 +196,61 @@ def test_unsupported_is_raised(expr, what):
         ArbEvaluator(expr, (x,))
     with pytest.raises(Unsupported, match=what):
         MatrixArbEvaluator(sp.Matrix([[expr]]), (x,))
+
+
+# -- compiled derivatives (TaylorArbEvaluator): exact rules, so the balls hold sympy's derivatives --
+DIFF_EXPRS = [e for e in EXPRS[:40]] + [
+    sp.tan(x / 3) * sp.log(2 + y**2) + sp.sinh(x) * sp.cosh(z),
+    (2 + x**2) ** sp.Rational(3, 2) + sp.sqrt(3 + y * z),
+    x**-3 + (1 + y**2) ** -2,
+]
+
+
+def test_gradient_and_hessian_enclose_sympys_derivatives_at_points():
+    rng = random.Random(13)
+    for e in DIFF_EXPRS:
+        ev = TaylorArbEvaluator(e, VARS, order=2)
+        pt = {v: sp.Rational(rng.randint(5, 30), rng.randint(1, 12)) for v in VARS}  # x > 0 for x**-3
+        value, grad, hess = ev.at([arb(int(pt[v].p)) / arb(int(pt[v].q)) for v in VARS])
+        assert _contains(value, _exact(e, pt)), e
+        for i, a in enumerate(VARS):
+            da = sp.diff(e, a)
+            assert _contains(grad[i], _exact(da, pt)), (e, a)
+            for j, b in enumerate(VARS):
+                assert hess[i][j] is hess[j][i]
+                assert _contains(hess[i][j], _exact(sp.diff(da, b), pt)), (e, a, b)
+
+
+def test_derivative_balls_on_boxes_hold_sampled_derivatives():
+    rng = random.Random(17)
+    for e in DIFF_EXPRS[:25]:
+        ev = TaylorArbEvaluator(e, VARS, order=2)
+        one = TaylorArbEvaluator(e, VARS, order=1)
+        lo = {v: Fraction(rng.randint(5, 40), 10) for v in VARS}
+        hi = {v: lo[v] + Fraction(1, 8) for v in VARS}
+        balls = [arb(float(lo[v])).union(arb(float(hi[v]))) for v in VARS]
+        _, grad, hess = ev.at(balls)
+        _, grad1, none = one.at(balls)
+        assert none is None
+        pt = {v: sp.Rational(lo[v] + Fraction(rng.randint(0, 8), 64)) for v in VARS}
+        for i, a in enumerate(VARS):
+            da = sp.diff(e, a)
+            if grad[i].is_finite():
+                assert _contains(grad[i], _exact(da, pt)) and _contains(grad1[i], _exact(da, pt)), (e, a)
+            for j, b in enumerate(VARS):
+                if hess[i][j].is_finite():
+                    assert _contains(hess[i][j], _exact(sp.diff(da, b), pt)), (e, a, b)
+
+
+def test_derivative_program_is_pruned_and_refuses_what_it_cannot_differentiate():
+    # x*y: gradient (y, x), Hessian [[0, 1], [1, 0]]: one multiplication, nothing else at run time
+    ev = TaylorArbEvaluator(x * y, (x, y))
+    assert ev.program.size == 1
+    value, grad, hess = ev.at([arb(2), arb(3)])
+    assert (value, grad[0], grad[1]) == (arb(6), arb(3), arb(2))
+    assert hess[0][0] == 0 and hess[0][1] == 1 and hess[1][1] == 0
+    with pytest.raises(Unsupported, match="derivative"):
+        TaylorArbEvaluator(sp.Abs(x) + y, (x, y))
+    with pytest.raises(Unsupported, match="variable exponent"):
+        TaylorArbEvaluator(x**y, (x, y))
+    assert TaylorArbEvaluator(sp.Abs(sp.Rational(-2)) * x**2, (x,)).at([arb(1)])[2][0][0] == 4

@@ -112,11 +112,23 @@ def test_box_region_uses_the_exact_vertex_maximum(tmp_path):
     assert Fraction(c.evidence["level"]) == Fraction(7, 2)
 
 
-def test_irrational_jacobian_is_inconclusive(tmp_path):
-    # omega' = -sin(theta + 1) + sin(1) - omega: equilibrium at 0, d/dtheta = -cos(1) is not rational
+def test_irrational_jacobian_takes_p_from_a_rational_neighbour(tmp_path):
+    # omega' = -sin(theta + 1) + sin(1) - omega: equilibrium at 0, A = [[0, 1], [-cos(1), -1]] is
+    # Hurwitz (cos(1) > 0) but not rational; P comes from a rational A~ near A, and the decrease
+    # proof (interval Hessian of -V' at 0 included) does not rely on A~
     c = claim(tmp_path, '"omega", "-sin(theta + 1) + sin(1) - omega"', "{ ball = 0.1 }")
+    assert status(c) == "pass", c.summary
+    a21 = Fraction(c.evidence["A_rational"][1][0])
+    assert abs(a21 + Fraction(math.cos(1))) < Fraction(1, 10**11)
+
+
+def test_irrational_jacobian_that_is_not_hurwitz_does_not_pass(tmp_path):
+    # omega' = sin(theta + 1) - sin(1) - omega: A = [[0, 1], [cos(1), -1]], det A = -cos(1) < 0: a saddle
+    c = claim(tmp_path, '"omega", "sin(theta + 1) - sin(1) - omega"', "{ ball = 0.1 }")
     assert status(c) == "inconclusive"
-    assert "not exactly rational" in c.summary
+    # the undamped pendulum in disguise: damping sin(1)^2 + cos(1)^2 - 1 = 0 exactly, a centre, not LAS
+    c = claim(tmp_path, '"omega", "-sin(theta) - (sin(1)^2 + cos(1)^2 - 1)*omega"', "{ ball = 0.1 }")
+    assert status(c) == "inconclusive"
 
 
 def test_time_budget_gives_inconclusive_not_pass():

@@ -3,18 +3,25 @@ interval arithmetic: the path of ``kind = "lyapunov"``, ``method = "quadratic"``
 when ``certify.loop`` refuses the loop as not polynomial/rational (issue 3, section 2:
 "restrict to a region with rigorous bounds").
 
-1. e = X - X0 (X0 rational, F(X0) = 0 proven exactly); A = dF/dX(X0) must be exactly rational and
-   Hurwitz (``theory.exact.routh_hurwitz``); P solves A'P + PA = -I over QQ and P > 0 by exact LDL'.
+1. e = X - X0 (X0 rational, F(X0) = 0 proven exactly); A = dF/dX(X0). P solves A~'P + PA~ = -I
+   over QQ, A~ = A when A is rational, else a rational matrix within 1e-12 of A (cos(157/200) in a
+   robot arm's inertia); A~ must be Hurwitz (``theory.exact.routh_hurwitz``) and P > 0 by exact LDL'.
+   Nothing below assumes that P solves the equation for the true A.
 2. V = e'Pe. For ``{ ball = r }``: a rational mu with mu I - P >= 0 (exact LDL') gives
    ball(r) ⊆ {V <= c}, c = mu r^2. For ``{ box = ... }``: c = max of V over the box's vertices
    (exact; V is convex). For ``{ estimate = true }``: bisection on c.
 3. V' = 2 e'P F(X0 + e) < 0 on {V <= c} \\ {0}: the box hull |e_i| <= sqrt(c (P^-1)_ii) of the
    ellipsoid is covered by boxes. On a neighbourhood box N of 0 the interval Hessian of -V' is
-   proven > 0 (``theory.energy``'s preconditioned Weyl bound); with -V'(0) = 0 and grad = 0 (both
-   from F(X0) = 0) this gives -V' > 0 on N \\ {0} by Taylor's formula along segments (N convex).
-   Every other box either misses {V <= c} (interval lower bound of V > c) or has an interval lower
-   bound of -V' > 0. With V > 0 and {V <= c} compact, {V <= c} is invariant and in the region of
-   attraction. Nothing is sampled; a float only proposes mu and the preconditioner.
+   proven > 0 (preconditioned Weyl bound, ``theory.bounds.matrix_min_eig_lower``); with -V'(0) = 0
+   and grad = 0 (both from F(X0) = 0) this gives -V' > 0 on N \\ {0} by Taylor's formula along
+   segments (N convex). Every other box either misses {V <= c} or has a lower bound of -V' > 0;
+   lower bounds are the best of the natural interval extension, the mean-value form and the
+   second-order Taylor form about the box centre (``_Bounder``). With V > 0 and {V <= c} compact,
+   {V <= c} is invariant and in the region of attraction. Nothing is sampled; a float only
+   proposes mu, A~ and the preconditioner.
+
+-V' is compiled once, with its gradient and Hessian, into straight-line ball programs
+(``theory.balls.TaylorArbEvaluator``: exact forward-mode rules, no symbolic differentiation).
 """
 
 from __future__ import annotations
@@ -27,14 +34,14 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from flint import arb, arb_mat, fmpq
+from flint import arb, arb_mat, ctx, fmpq
 
 from nlverify.certify.exact import ldl_factors
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.printer import format_expr
-from nlverify.theory.balls import ArbEvaluator, Unsupported
-from nlverify.theory.bounds import _balls, _up, matrix_min_eig_lower
-from nlverify.theory.energy import Region as Box, _cover, _preconditioner
+from nlverify.theory.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
+from nlverify.theory.bounds import _up, matrix_min_eig_lower
+from nlverify.theory.energy import Region as Box, _cover
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 from nlverify.theory.linearized_certificate import _positive_definite, lyapunov_matrix
 
@@ -112,17 +119,18 @@ def _setup(model: Model):
     states, shift, F = _loop(model)
     zero = {s: 0 for s in states}
     for s, fi in zip(states, F):
-        if decide_zero(sp.simplify(fi.xreplace(zero))) is not True:
+        if decide_zero(fi.xreplace(zero)) is not True:  # decide_zero simplifies when it must
             raise _Refused(f"d{s.name}/dt is not proven zero at the equilibrium; X0 is not an equilibrium")
-    A = F.jacobian(states).xreplace(zero).applyfunc(sp.simplify)
-    if not all(a.is_Rational for a in A):
-        raise _Refused("the Jacobian at the equilibrium is not exactly rational "
-                       f"({[str(a) for a in A if not a.is_Rational][0]}); the exact Lyapunov equation needs QQ")
-    hurwitz, why = routh_hurwitz(A)
+    # no simplify: entries that are not already rational numbers after substitution (cos(157/200)
+    # in a robot arm's inertia) go the rational-approximation way, which is sound for rational
+    # entries too; simplifying a robot arm's Jacobian costs seconds
+    A = F.jacobian(states).xreplace(zero)
+    A_used = A if all(a.is_Rational for a in A) else _rational_near(A)
+    hurwitz, why = routh_hurwitz(A_used)
     if hurwitz is not True:
         raise _Refused(f"the linearization A is not proven Hurwitz ({why}); a quadratic V from "
                        "A'P + PA = -I cannot certify local asymptotic stability")
-    P = lyapunov_matrix(A)
+    P = lyapunov_matrix(A_used)
     if P is None:
         raise _Refused("A'P + PA = -I has no unique exact solution")
     P = sp.Matrix(P)
@@ -131,8 +139,93 @@ def _setup(model: Model):
         raise _Refused(pd_why)
     e = sp.Matrix(states)
     V = sp.expand((e.T * P * e)[0])
-    minus_vdot = sp.expand(-2 * (e.T * P * F)[0])
-    return states, shift, A, P, V, minus_vdot, pd_why
+    # not expanded: the product form is several times shorter (a Pelican arm: 271 against 542
+    # operations), and it is compiled with its derivatives instead of being expanded symbolically
+    minus_vdot = -2 * (e.T * P * F)[0]
+    return states, shift, A, A_used, P, V, minus_vdot, pd_why
+
+
+def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
+    """A rational matrix within about 10^-digits of A (entries such as cos(157/200)/det).
+
+    Only P is computed from it (A~'P + PA~ = -I over QQ). Nothing in the proof assumes that P
+    solves the equation for the true A: -(A'P + PA) is the Hessian of -V' at 0, and it is proven
+    > 0 by interval arithmetic on the box N about 0 like every other Hessian there.
+    """
+    old = ctx.prec
+    ctx.prec = 4 * digits + 64
+    try:
+        balls = ball_matrix(A)
+    except (Unsupported, KeyError) as exc:
+        raise _Refused(f"the Jacobian at the equilibrium cannot be evaluated in ball arithmetic ({exc})")
+    finally:
+        ctx.prec = old
+    out = sp.zeros(A.rows, A.cols)
+    for i in range(A.rows):
+        for j in range(A.cols):
+            b = balls[i][j]
+            if not b.is_finite() or b.rad() > 10.0 ** (-digits - 4):
+                raise _Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} is not finite at the equilibrium")
+            out[i, j] = sp.Rational(Fraction(b.mid().str(digits + 8, radius=False)).limit_denominator(10 ** digits))
+    return out
+
+
+def _box_balls(box) -> list[arb]:
+    # the ball is the hull of the two exact float ends: no rounding of a midpoint can leave a
+    # sliver of the box uncovered
+    return [arb(lo).union(arb(hi)) for lo, hi in box]
+
+
+class _Bounder:
+    """A sound lower bound of a function f over a box: the best of its natural interval extension,
+    the mean-value form f(c) + grad f(box) . d and (``second_order``) the Taylor form
+    f(c) + grad f(c) . d + d' Hess f(box) d / 2, with c the box centre and d in box - c.
+
+    Near the equilibrium the natural extension of -V' loses O(width) to the dependency problem
+    (P's large entries cancel in -2 e'P F(e) ~ |e|^2), the Taylor form only O(width^2 |Hess|).
+    """
+
+    def __init__(self, expr: sp.Expr, states, second_order: bool = False) -> None:
+        self.order = 2 if second_order else 1
+        self.box_eval = TaylorArbEvaluator(expr, states, order=self.order)
+        self.point_eval = TaylorArbEvaluator(expr, states, order=1) if second_order else None
+        self.value = ArbEvaluator(expr, states, cse=True)
+        self.k = len(states)
+
+    def lower_exceeds(self, box, level: arb) -> bool:
+        balls = _box_balls(box)
+        natural, grad, hess = self.box_eval.at(balls)
+        if natural > level:
+            return True
+        c = [arb((lo + hi) / 2) for lo, hi in box]  # a float inside the box: the mean-value theorem needs that
+        d = [b - x for b, x in zip(balls, c)]
+        if hess is None:
+            out = self.value.at(c)
+            for g, di in zip(grad, d):
+                out += g * di
+            return out > level
+        fc, gc, _ = self.point_eval.at(c)
+        mean = fc
+        taylor = fc
+        for i in range(self.k):
+            mean += grad[i] * d[i]
+            taylor += gc[i] * d[i] + hess[i][i] * int_power(d[i], 2) / 2
+            for j in range(i + 1, self.k):
+                taylor += hess[i][j] * (d[i] * d[j])  # the two symmetric halves of d'Hd / 2
+        return mean > level or taylor > level
+
+
+def _preconditioner_at_zero(H: TaylorArbEvaluator, k: int) -> arb_mat | None:
+    """S = L^-T for L L' = Hess(0) in floats: any invertible S keeps S'HS > 0 equivalent to H > 0,
+    and this one makes S'H(0)S close to I, so Weyl's bound loses little."""
+    _, _, H0 = H.at([arb(0)] * k)
+    M = np.array([[float(x.mid()) for x in row] for row in H0])
+    try:
+        Lc = np.linalg.cholesky((M + M.T) / 2)
+    except np.linalg.LinAlgError:
+        return None
+    Sf = np.linalg.inv(Lc).T
+    return arb_mat([[arb(float(x)) for x in row] for row in Sf])
 
 
 class _Prover:
@@ -143,15 +236,16 @@ class _Prover:
         # a wall-clock budget too: interval evaluation of a large -V' (robot arms) is slow per box
         self.deadline, self.seconds, self.timed_out = time.perf_counter() + seconds, seconds, False
         self.Pinv = P.inv()
-        self.V_ev = ArbEvaluator(V, states)
-        self.f_ev = ArbEvaluator(minus_vdot, states)
-        H = sp.hessian(minus_vdot, states)
-        self.H_ev = {(i, j): ArbEvaluator(H[i, j], states) for i in range(self.k) for j in range(i, self.k)}
-        zero = {s: 0 for s in states}
-        self.S = _preconditioner(H, states)
-        self.grad_zero = decide_zero(minus_vdot.xreplace(zero)) is True and all(
-            decide_zero(sp.simplify(sp.diff(minus_vdot, s).xreplace(zero))) is True for s in states)
+        # compiled once: V and -V' with their gradients (centred forms), -V' with its Hessian
+        self.V_b = _Bounder(V, states)
+        self.f_b = _Bounder(minus_vdot, states, second_order=True)
+        self.H_ev = TaylorArbEvaluator(minus_vdot, states, order=2)
+        self.S = _preconditioner_at_zero(self.H_ev, self.k)
+        # -V' = -2 e'P F(e) with F(0) = 0 proven exactly in _setup, so -V'(0) = 0 and
+        # grad(-V')(0) = -2 P F(0) - 2 dF(0)' P 0 = 0: no symbolic differentiation needed
+        self.grad_zero = True
         self.boxes = 0
+        self.convex: list[Box] = []  # boxes about 0 with Hess(-V') > 0 proven, for every later level
 
     def _late(self) -> bool:
         if time.perf_counter() > self.deadline:
@@ -159,9 +253,8 @@ class _Prover:
         return self.timed_out
 
     def _hess_pd(self, box) -> bool:
-        balls = _balls(box, self.states)
-        upper = {ij: h(balls) for ij, h in self.H_ev.items()}  # the Hessian is symmetric
-        M = arb_mat([[upper[(min(i, j), max(i, j))] for j in range(self.k)] for i in range(self.k)])
+        _, _, H = self.H_ev.at(_box_balls(box))
+        M = arb_mat(H)
         if self.S is not None:
             M = self.S.transpose() * M * self.S
         return matrix_min_eig_lower([[M[i, j] for j in range(self.k)] for i in range(self.k)]) > 0
@@ -177,12 +270,16 @@ class _Prover:
             return None
         for s in (1.0, 0.5, 0.25, 0.125, 1 / 16, 1 / 32, 1 / 64, 1 / 256):
             reg = Box("box", tuple(h * s for h in hull))
+            for done in self.convex:  # Hess(-V') > 0 on a box does not depend on the level c
+                if all(a <= b for a, b in zip(reg.size, done.size)):
+                    return done
             tiny = 1e-3 * max(reg.size)
             ok, count = _cover(reg.root(self.k), lambda b: "fail" if self._late() else "done" if self._hess_pd(b)
                                else ("fail" if max(hi - lo for lo, hi in b) < tiny else "split"),
-                               self.max_boxes // 8)
+                               min(self.max_boxes // 8, 50 * self.k))
             self.boxes += count
             if ok:
+                self.convex.append(reg)
                 return reg
         return None
 
@@ -195,6 +292,7 @@ class _Prover:
             return False, ("the Hessian of -V' could not be proven positive definite on any box about the "
                            "equilibrium" if self.grad_zero else "-V'(0) = 0, grad -V'(0) = 0 not proven")
         c_ball = arb(_fq(c).p) / arb(_fq(c).q)
+        zero_ball = arb(0)
         tiny = 1e-4 * max(hull)
 
         def classify(box):
@@ -202,10 +300,9 @@ class _Prover:
                 return "fail"
             if N.inside(box):
                 return "done"
-            balls = _balls(box, self.states)
-            if self.V_ev(balls) > c_ball:
+            if self.V_b.lower_exceeds(box, c_ball):
                 return "done"  # the box misses {V <= c}
-            if self.f_ev(balls) > 0:
+            if self.f_b.lower_exceeds(box, zero_ball):
                 return "done"
             return "fail" if max(hi - lo for lo, hi in box) < tiny else "split"
 
@@ -238,7 +335,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = 20000, seconds: floa
         return SmoothProof(None, "no Lyapunov certificate attempted", ev,
                            "a non-polynomial loop needs a region: { ball = r }, { box = ... } or { estimate = true }")
     try:
-        states, shift, A, P, V, minus_vdot, pd_why = _setup(model)
+        states, shift, A, A_used, P, V, minus_vdot, pd_why = _setup(model)
         prover = _Prover(states, P, V, minus_vdot, max_boxes, seconds)
     except _Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
@@ -248,8 +345,12 @@ def prove_smooth_las(model: Model, region, max_boxes: int = 20000, seconds: floa
     n = len(states)
     ev.update({"V": _v_text(states, shift, P),
                "P": [[str(P[i, j]) for j in range(n)] for i in range(n)],
-               "A": [[str(A[i, j]) for j in range(n)] for i in range(n)],
+               "A": [[format_expr(A[i, j]) for j in range(n)] for i in range(n)],
                "P_positive_definite": pd_why})
+    if A_used != A:
+        ev["A_rational"] = [[str(A_used[i, j]) for j in range(n)] for i in range(n)]
+        ev["P_from"] = ("A~'P + PA~ = -I for A_rational, a rational matrix within 1e-12 of the exact A (whose "
+                        "entries are not rational); the decrease proof below does not depend on it")
     if any(shift):
         ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, shift)) + ")"
     try:

@@ -22,7 +22,7 @@ import sympy as sp
 from nlverify.model.system import as_sympy
 from flint import arb, arb_mat, ctx
 
-__all__ = ["ArbEvaluator", "MatrixArbEvaluator", "Program", "Unsupported", "ball_routh_hurwitz", "ball_matrix",
+__all__ = ["ArbEvaluator", "TaylorArbEvaluator", "MatrixArbEvaluator", "Program", "Unsupported", "ball_routh_hurwitz", "ball_matrix",
            "int_power"]
 
 
@@ -78,7 +78,8 @@ class Program:
     inputs, then one register per instruction.
     """
 
-    def __init__(self, exprs: Sequence[sp.Expr], variables: Sequence[sp.Symbol], cse: bool = False) -> None:
+    def __init__(self, exprs: Sequence[sp.Expr], variables: Sequence[sp.Symbol], cse: bool = False,
+                 derivatives: int = 0) -> None:
         self.variables = tuple(variables)
         exprs = [as_sympy(e) for e in exprs]
         free = set().union(*(e.free_symbols for e in exprs)) if exprs else set()
@@ -91,6 +92,8 @@ class Program:
         self._memo: dict = {}
         self._consts: list | None = None
         self._prec = None
+        self._ones: set = set()       # leaves known to be exactly 1 (derivatives of the inputs)
+        self._kind: dict = {}         # instruction ref -> (operation, argument refs, extra) for derivatives
         replacements, reduced = (sp.cse(exprs, symbols=sp.numbered_symbols("_cse", cls=sp.Dummy), order="none")
                                  if cse and exprs else ([], exprs))
         # leaves and constant instructions are numbered apart, inputs/instructions after them;
@@ -100,6 +103,8 @@ class Program:
         for sym, sub in replacements:
             self._memo[sym] = self._node(sub)
         self.outputs = [self._node(e) for e in reduced]
+        if derivatives:
+            self.outputs = self._differentiate(self.outputs, derivatives)
         self._link()
 
     # -- compilation ------------------------------------------------------------------------------
@@ -139,11 +144,11 @@ class Program:
         if e.is_Float:
             raise Unsupported("a floating-point constant (exact inputs are expected)")
         if e.is_Add or e.is_Mul:
-            fn = _ADD if e.is_Add else _MUL
+            fn, tag = (_ADD, "add") if e.is_Add else (_MUL, "mul")
             args = [self._node(a) for a in e.args]
             out = args[0]
             for a in args[1:]:
-                out = self._emit(fn, out, a)
+                out = self._op(tag, fn, out, a)
             return out
         if e.is_Pow:
             base, exp = e.args
@@ -154,20 +159,144 @@ class Program:
                     return self._leaf(lambda: arb(1))
                 if k == 1:
                     return b
-                return self._emit(int_power if k > 0 else _neg_power, b, self._int(abs(k)))
+                return self._op("ipow" if k > 0 else "npow", int_power if k > 0 else _neg_power, b,
+                                self._int(abs(k)), abs(k))
             if exp == sp.Rational(1, 2):
-                return self._emit(_root, b, b)
-            return self._emit(_POW, b, self._node(exp))
+                return self._op("sqrt", _root, b, b)
+            return self._op("pow", _POW, b, self._node(exp))
         fn = _UNARY2.get(e.func)
         if fn is not None and len(e.args) == 1:
             a = self._node(e.args[0])
-            return self._emit(fn, a, a)
+            return self._op(e.func.__name__, fn, a, a)
         raise Unsupported(f"cannot evaluate {e.func.__name__} in interval arithmetic")
 
     def _int(self, k: int) -> tuple:
         return self._leaf(lambda: k)
 
+    def _op(self, tag: str, fn, a: tuple, b: tuple, extra=None) -> tuple:
+        ref = self._emit(fn, a, b)
+        if ref[0] == "o":
+            self._kind[ref] = (tag, a, b, extra)
+        return ref
+
+    # -- derivatives: forward mode over the instructions, exact rules, zeros pruned -------------------
+    def _num(self, x: int) -> tuple:
+        ref = self._leaf(lambda: arb(x))
+        if x == 1:
+            self._ones.add(ref)
+        return ref
+
+    def _add(self, a, b):
+        return b if a is None else a if b is None else self._op("add", _ADD, a, b)
+
+    def _mul(self, a, b):
+        if a is None or b is None:
+            return None
+        return b if a in self._ones else a if b in self._ones else self._op("mul", _MUL, a, b)
+
+    def _partials(self, tag: str, u: tuple, a: tuple, b: tuple, extra, order: int):
+        """(g', g'') of u = g(a) as refs (g'' only for order 2): each is an exact formula in a and u."""
+        sq = lambda x: self._op("ipow", int_power, x, self._int(2), 2)
+        neg = lambda x: self._op("mul", _MUL, self._num(-1), x)
+        recip = lambda x, k=1: self._op("npow", _neg_power, x, self._int(k), k)
+        if tag == "sin":
+            return self._op("cos", _UNARY2[sp.cos], a, a), (neg(u) if order > 1 else None)
+        if tag == "cos":
+            return neg(self._op("sin", _UNARY2[sp.sin], a, a)), (neg(u) if order > 1 else None)
+        if tag == "exp":
+            return u, u
+        if tag == "sinh":
+            return self._op("cosh", _UNARY2[sp.cosh], a, a), u
+        if tag == "cosh":
+            return self._op("sinh", _UNARY2[sp.sinh], a, a), u
+        if tag == "tanh":  # 1 - u^2, -2 u (1 - u^2)
+            g1 = self._op("add", _ADD, self._num(1), neg(sq(u)))
+            return g1, (self._mul(self._num(-2), self._mul(u, g1)) if order > 1 else None)
+        if tag == "tan":  # 1 + u^2, 2 u (1 + u^2)
+            g1 = self._op("add", _ADD, self._num(1), sq(u))
+            return g1, (self._mul(self._num(2), self._mul(u, g1)) if order > 1 else None)
+        if tag == "atan":  # 1/(1 + a^2), -2 a/(1 + a^2)^2
+            g1 = recip(self._op("add", _ADD, self._num(1), sq(a)))
+            return g1, (self._mul(self._num(-2), self._mul(a, sq(g1))) if order > 1 else None)
+        if tag == "log":
+            g1 = recip(a)
+            return g1, (neg(sq(g1)) if order > 1 else None)
+        if tag == "sqrt":  # 1/(2u), -1/(4u^3) = -2 (1/(2u))^3
+            g1 = recip(self._mul(self._num(2), u))
+            return g1, (self._mul(self._num(-2), self._op("ipow", int_power, g1, self._int(3), 3))
+                        if order > 1 else None)
+        if tag in ("ipow", "npow"):  # a^k: k a^(k-1), k(k-1) a^(k-2); a^-k: -k a^(-k-1), k(k+1) a^(-k-2)
+            k = extra
+            power = lambda m: (self._num(1) if m == 0 else a if m == 1 else
+                               self._op("ipow", int_power, a, self._int(m), m) if m > 0 else recip(a, -m))
+            if tag == "npow":
+                k = -k
+            g1 = self._mul(self._num(k), power(k - 1))
+            return g1, (self._mul(self._num(k * (k - 1)), power(k - 2)) if order > 1 and k != 1 else None)
+        if tag == "pow":
+            if b[0] not in "ck":
+                raise Unsupported("a power with a variable exponent has no compiled derivative")
+            one = self._num(1)
+            e1 = self._emit(operator.sub, b, one)
+            g1 = self._mul(b, self._op("pow", _POW, a, e1))
+            if order < 2:
+                return g1, None
+            e2 = self._emit(operator.sub, e1, one)
+            return g1, self._mul(self._mul(b, e1), self._op("pow", _POW, a, e2))
+        raise Unsupported(f"{tag} has no derivative here (not differentiable everywhere)")
+
+    def _differentiate(self, outputs: list, order: int) -> list:
+        """[values..., then per output its gradient (k refs) and, for order 2, its Hessian upper triangle]."""
+        k = self._nvar
+        pairs = [(i, j) for i in range(k) for j in range(i, k)] if order > 1 else []
+        D: dict = {("v", i): [self._num(1) if m == i else None for m in range(k)] for i in range(k)}
+        H: dict = {("v", i): {ij: None for ij in pairs} for i in range(k)}
+        zero_d, zero_h = [None] * k, {ij: None for ij in pairs}
+        for n in range(len(self._ops)):  # the value program only; new instructions are appended
+            u = ("o", n)
+            if u not in self._kind or u in D:
+                continue
+            tag, a, b, extra = self._kind[u]
+            Da, Db = D.get(a, zero_d), D.get(b, zero_d)
+            Ha, Hb = H.get(a, zero_h), H.get(b, zero_h)
+            if tag == "add":
+                D[u] = [self._add(x, y) for x, y in zip(Da, Db)]
+                H[u] = {ij: self._add(Ha[ij], Hb[ij]) for ij in pairs}
+            elif tag == "mul":
+                D[u] = [self._add(self._mul(a, y), self._mul(b, x)) for x, y in zip(Da, Db)]
+                H[u] = {(i, j): self._add(self._add(self._mul(a, Hb[(i, j)]), self._mul(b, Ha[(i, j)])),
+                                          self._add(self._mul(Da[i], Db[j]), self._mul(Da[j], Db[i])))
+                        for i, j in pairs}
+            else:
+                if all(x is None for x in Da):
+                    continue  # a function of a constant-valued... input: no derivative
+                g1, g2 = self._partials(tag, u, a, b, extra, order)
+                D[u] = [self._mul(g1, x) for x in Da]
+                H[u] = {(i, j): self._add(self._mul(g1, Ha[(i, j)]), self._mul(g2, self._mul(Da[i], Da[j])))
+                        for i, j in pairs}
+        zero = self._num(0)
+        out = list(outputs)
+        for r in outputs:
+            d, h = D.get(r, zero_d), H.get(r, zero_h)
+            out += [x if x is not None else zero for x in d]
+            out += [h[ij] if h[ij] is not None else zero for ij in pairs]
+        return out
+
+    def _prune(self) -> None:
+        """Drop instructions no output depends on (derivative rules emit some, e.g. unused g'')."""
+        live = {r for r in self.outputs if r[0] == "o"}
+        for n in range(len(self._ops) - 1, -1, -1):
+            if ("o", n) in live:
+                _, a, b = self._ops[n]
+                live.update(r for r in (a, b) if r[0] == "o")
+        keep = [n for n in range(len(self._ops)) if ("o", n) in live]
+        new = {("o", n): ("o", i) for i, n in enumerate(keep)}
+        move = lambda r: new.get(r, r)
+        self._ops = [(fn, move(a), move(b)) for fn, a, b in (self._ops[n] for n in keep)]
+        self.outputs = [move(r) for r in self.outputs]
+
     def _link(self) -> None:
+        self._prune()
         nc, nk, nv = len(self._const_seed), len(self._const_ops), self._nvar
         base = {"c": 0, "k": nc, "v": nc + nk, "o": nc + nk + nv}
         # constant instructions see only constant registers: their own numbering is the same
@@ -292,3 +421,36 @@ def ball_routh_hurwitz(matrix: sp.MatrixBase, prec: int = 320) -> bool | None:
         return True
     finally:
         ctx.prec = old
+
+
+class TaylorArbEvaluator:
+    """An expression with its gradient (order 1) and Hessian (order 2) over a box, from one program.
+
+    The derivative instructions are generated from the value program by the exact rules of
+    forward-mode differentiation (product rule, (sin a)' = cos a a', (a^k)' = k a^(k-1) a', ...),
+    with zeros pruned at compile time, so what is evaluated is exactly the gradient / Hessian, and
+    every entry is a rigorous ball enclosure. No symbolic differentiation: sympy's ``hessian`` of
+    a robot arm's -V' takes seconds, this takes milliseconds. ``at(inputs)`` returns
+    (value, gradient list, Hessian rows or None).
+    """
+
+    def __init__(self, expr: sp.Expr, variables: Sequence[sp.Symbol], order: int = 2, cse: bool = True) -> None:
+        if order not in (1, 2):
+            raise ValueError(f"order must be 1 or 2, received {order}")
+        self.expr, self.variables, self.order = as_sympy(expr), tuple(variables), order
+        self.k = len(self.variables)
+        self._pairs = [(i, j) for i in range(self.k) for j in range(i, self.k)] if order > 1 else []
+        self.program = Program([self.expr], self.variables, cse=cse, derivatives=order)
+
+    def at(self, inputs: Sequence[arb]):
+        flat = self.program.run(inputs)
+        value, grad = flat[0], flat[1:1 + self.k]
+        if self.order < 2:
+            return value, grad, None
+        out = [[None] * self.k for _ in range(self.k)]
+        for (i, j), x in zip(self._pairs, flat[1 + self.k:]):
+            out[i][j] = out[j][i] = x
+        return value, grad, out
+
+    def __call__(self, values: Mapping[sp.Symbol, arb]):
+        return self.at([values[v] for v in self.variables])
