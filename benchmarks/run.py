@@ -19,6 +19,7 @@ SUITE = [
     ("Euler-Lagrange bounds", ["el_bounds.py"]),
     ("simulation ensembles", ["simulation_ensemble.py"]),
     ("sum-of-squares certificates", ["bench_sos.py", "--budget", "30"]),
+    ("tracking error dynamics", ["bench_tracking.py"]),
 ]
 
 

@@ -219,15 +219,22 @@ def test_simulation_tracks_and_converges_to_the_desired_trajectory(tmp_path):
 
 
 # -- shipped and negative specs through the CLI ------------------------------------------------------
-def _cli(path):
-    out = subprocess.run([sys.executable, "-m", "nlverify", "check", path, "--format", "json"],
+def _cli(path, *extra):
+    out = subprocess.run([sys.executable, "-m", "nlverify", "check", path, "--format", "json", *extra],
                          cwd=ROOT, capture_output=True, text=True)
     return out.returncode, {c["id"]: c["status"] for c in json.loads(out.stdout)["designs"][0]["claims"]}
 
 
-def test_shipped_tracking_spec_passes():
-    code, statuses = _cli("specs/two-link-computed-torque-tracking.toml")
+def test_shipped_tracking_spec_passes_and_renders(tmp_path):
+    code, statuses = _cli("specs/two-link-computed-torque-tracking.toml", "--report", str(tmp_path))
     assert code == 0 and set(statuses.values()) == {"pass"}, statuses
+    name = "two-link-computed-torque-tracking"
+    markdown = (tmp_path / f"{name}.md").read_text()
+    assert "{q_{1}}_{d}" in markdown and "tracking_error" in markdown
+    html = (tmp_path / f"{name}.html").read_text()
+    assert "desired trajectory" in html
+    states = (tmp_path / name / "sim-tracks-states.svg").read_text()
+    assert "reference" in states  # the outputs are plotted against y_d(t)
 
 
 def test_negative_tracking_spec_never_passes():
@@ -241,3 +248,57 @@ def test_report_names_the_desired_trajectory(tmp_path):
     spec = load_spec(_spec(tmp_path, _claim("el_structure")))
     texts = [eq.text for block in describe_model(spec.model).blocks for eq in block.equations]
     assert any(t.startswith("desired trajectory: q = sin(t)") for t in texts), texts
+
+
+@pytest.mark.parametrize("q_d, culprit", [('"abs(sin(t))"', "Abs"), ('"sqrt(t)"', "sqrt"), ('"1/(1 + t)"', "1/"),
+                                          ('"tan(t)"', "tan"), ('"sat(t)"', "sat"), ('"log(1 + t**2)"', "log")])
+def test_reference_must_be_smooth(tmp_path, q_d, culprit):
+    with pytest.raises(SpecError) as err:
+        load_spec(_spec(tmp_path, _claim("el_structure"), q_d=q_d))
+    assert err.value.key == "controller.q_d[0]" and "smooth" in str(err.value)
+
+
+def test_smooth_references_are_accepted(tmp_path):
+    spec = load_spec(_spec(tmp_path, _claim("el_structure"), q_d='"t**2*exp(-t) + atan(sin(3*t))"'))
+    assert spec.model.closed_loop.time_varying
+
+
+COUPLED = """
+[design]
+name = "coupled"
+[parameters]
+fc = 0.2
+[plant]
+kind = "euler_lagrange"
+coordinates = ["q1", "q2"]
+inertia = [["3 + cos(q2)", "1 + cos(q2)/2"], ["1 + cos(q2)/2", "1"]]
+potential = "20*(1 - cos(q1)) + 10*(1 - cos(q1 + q2))"
+dissipation = [["0.3", "0.1"], ["0.1", "0.2"]]
+friction = ["fc*sign(dq1)", "fc*tanh(10*dq2)"]
+[controller]
+kind = "computed_torque"
+kp = [[50, 5], [5, 40]]
+kd = [[10, 1], [1, 12]]
+q_d = ["sin(2*t)", "t**2*exp(-t)"]
+[[claims]]
+id = "c"
+kind = "tracking_error"
+"""
+
+
+def test_full_gain_matrices_friction_and_exponential_reference(tmp_path):
+    """Friction and dissipation are cancelled exactly; exp(-t) and its inverse exp(t) cancel too.
+
+    A = [[0, I], [-Kp, -Kd]]; det(s^2 I + Kd s + Kp) = s^4 + 22 s^3 + 209 s^2 + 990 s + 1975 (by hand).
+    """
+    path = tmp_path / "c.toml"
+    path.write_text(COUPLED)
+    result = _result(path)
+    assert result.status is Status.PASS, result.summary
+    assert result.evidence["A"] == [["0", "0", "1", "0"], ["0", "0", "0", "1"],
+                                    ["-50", "-5", "-10", "-1"], ["-5", "-40", "-1", "-12"]]
+    s = sp.Symbol("s")
+    poly = sp.Matrix([[s**2 + 10 * s + 50, s + 5], [s + 5, s**2 + 12 * s + 40]]).det()
+    assert sp.expand(poly - (s**4 + 22 * s**3 + 209 * s**2 + 990 * s + 1975)) == 0
+    # numpy's eigenvalues (about -4.948 +- 4.90j, -6.05 +- 2.02j) put the abscissa near -4.948
+    assert 4.8 < float(sp.Rational(result.evidence["decay_rate"])) < 4.948

@@ -69,6 +69,17 @@ def _opaque(expr: sp.Basic, atoms: dict) -> sp.Basic:
         return expr.func(*(_opaque(a, atoms) for a in expr.args))
     if expr.is_Pow and expr.exp.is_Integer:
         return _opaque(expr.base, atoms) ** expr.exp
+    if isinstance(expr, sp.exp):
+        # exp(a + 2 b) = exp(a) exp(b)^2: one atom per exponent monomial, so that exp(-t) and
+        # exp(t) (sympy turns 1/exp(-t) into exp(t)) cancel instead of standing apart
+        out = sp.Integer(1)
+        for term in sp.Add.make_args(sp.expand(expr.args[0])):
+            c, rest = term.as_coeff_Mul()
+            base = sp.exp(rest) if c.is_Integer else sp.exp(term)
+            if base not in atoms:
+                atoms[base] = sp.Dummy()
+            out *= atoms[base] ** (c if c.is_Integer else 1)
+        return out
     if expr not in atoms:
         atoms[expr] = sp.Dummy()
     return atoms[expr]
@@ -154,13 +165,14 @@ def decay_rate(A: sp.MatrixBase) -> tuple[sp.Rational | None, sp.Expr | None, st
     s = sp.Symbol("s")
     p = A.charpoly(s).as_expr()
     abscissa = None
-    try:
-        roots = sp.roots(sp.Poly(p, s))
-        if sum(roots.values()) == n:
-            abscissa = max((sp.re(r) for r in roots), key=lambda v: float(v))
-            abscissa = sp.nsimplify(abscissa) if abscissa.is_Rational else sp.simplify(abscissa)
-    except (NotImplementedError, sp.PolynomialError):
-        abscissa = None
+    # exact roots only from rational factors of degree <= 2 (closed forms that stay readable);
+    # a higher-degree factor leaves the abscissa to a float hint, the rate is still proven
+    factors = sp.factor_list(sp.Poly(p, s))[1]
+    if all(f.degree() <= 2 for f, _ in factors):
+        parts = [sp.re(r) for f, _ in factors for r in sp.roots(f, multiple=True)]
+        if parts:
+            abscissa = max((sp.nsimplify(v) if v.is_Rational else sp.radsimp(v) for v in parts),
+                           key=lambda v: float(sp.N(v, 30)))
     if abscissa is not None:
         guess = float(-abscissa)
     else:
