@@ -302,3 +302,27 @@ def test_full_gain_matrices_friction_and_exponential_reference(tmp_path):
     assert sp.expand(poly - (s**4 + 22 * s**3 + 209 * s**2 + 990 * s + 1975)) == 0
     # numpy's eigenvalues (about -4.948 +- 4.90j, -6.05 +- 2.02j) put the abscissa near -4.948
     assert 4.8 < float(sp.Rational(result.evidence["decay_rate"])) < 4.948
+
+
+def test_a_plant_term_undefined_somewhere_blocks_the_global_conclusion(tmp_path):
+    # V = m g0 l (1 - cos q) + 1/(1 + q) is singular at q = -1: the cancellation "proves" the
+    # identity, but the loop is undefined there, so no global tracking may be concluded
+    path = _spec(tmp_path, _claim("tracking_error"))
+    text = path.read_text().replace('potential = "m*g0*l*(1 - cos(q))"', 'potential = "m*g0*l*(1 - cos(q)) + 1/(1 + q)"')
+    path.write_text(text)
+    result = _result(path)
+    assert result.status is Status.INCONCLUSIVE and "plant.potential" in result.summary
+
+
+def test_bounded_friction_is_cancelled(tmp_path):
+    path = _spec(tmp_path, _claim("tracking_error"))
+    path.write_text(path.read_text().replace('dissipation = [["b"]]', 'dissipation = [["b"]]\nfriction = ["0.2*sign(dq) + 0.1*sat(5*dq) + abs(dq)*dq"]'))
+    assert _result(path).status is Status.PASS
+
+
+def test_irrational_gains(tmp_path):
+    # kp = pi^2, kd = 2 pi: (s + pi)^2, abscissa -pi (exact), rate just inside it
+    result = _result(_spec(tmp_path, _claim("tracking_error"), kp='["pi**2"]', kd='["2*pi"]'))
+    assert result.status is Status.PASS, result.summary
+    assert result.evidence["spectral_abscissa"] == "-pi"
+    assert 3.1 < float(sp.Rational(result.evidence["decay_rate"])) < float(sp.pi)

@@ -11,7 +11,9 @@ all q, is checked with the sound bounds of ``el_structure``.
 Verdicts: ``pass`` only from the identity plus the exact Hurwitz test (and, with ``rate``, the
 exact test of A + rate I). ``fail`` when A (or A + rate I) is proven not Hurwitz: then some
 error does not decay (at that rate). Inconclusive when the identity is not shown (the evidence
-carries the residual G − A0 E), or D(q) ≻ 0 is not proven for all q.
+carries the residual G − A0 E), D(q) ≻ 0 is not proven for all q, or the plant has a term
+that may be undefined somewhere (1/q, sqrt, log, tan, ...): the identity holds where the loop
+is defined, and "global" needs that to be everywhere.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from nlverify.model.system import TIME, Model
 from nlverify.spec.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
 from nlverify.theory.exact import routh_hurwitz
-from nlverify.theory.tracking import decay_rate, error_dynamics, error_symbols
+from nlverify.theory.tracking import DEFINED_FUNCTIONS, decay_rate, error_dynamics, error_symbols, first_singular
 
 __all__ = ["read_tracking_options", "check_tracking_error"]
 
@@ -71,6 +73,18 @@ def check_tracking_error(model: Model, claim: Claim) -> Finding:
         where = ", ".join(f"{q.name} in [{lo}, {hi}]" for q, (lo, hi) in el.ranges.items())
         return Finding(None, f"D(q) > 0 is proven on plant.ranges ({where}) only", evidence,
                        "global tracking needs the loop defined for all q, and nothing keeps q inside plant.ranges")
+
+    # the identity holds wherever the loop is defined; "global" needs it defined everywhere,
+    # which D(q) > 0 gives for D^-1 once nothing else in the plant can be singular
+    states = tuple(el.q) + tuple(el.dq)
+    for name, data in (("inertia", el.D), ("potential", sp.Matrix([el.V])), ("dissipation", el.R),
+                       ("friction", el.F), ("actuation", el.B)):
+        culprit = next((c for c in (first_singular(e, states, DEFINED_FUNCTIONS) for e in data) if c), None)
+        if culprit is not None:
+            evidence["singular_term"] = f"plant.{name}: {culprit}"
+            return Finding(None, f"plant.{name} has '{culprit}', which may be undefined somewhere", evidence,
+                           "the error identity holds only where the closed loop is defined, so global tracking "
+                           "is not concluded; write the plant with terms defined for all q, q'")
 
     dyn = error_dynamics(loop, model.numeric, errors)
     if dyn.A is None:

@@ -45,6 +45,7 @@ from nlverify.model.system import TIME, Controller, Plant
 from nlverify.spec.expr import sat
 from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
+from nlverify.theory.tracking import first_singular
 
 __all__ = ["ELControl", "EL_CONTROLLER_KINDS", "TRACKING_KINDS", "build_controller"]
 
@@ -137,7 +138,7 @@ def _set_point(reader: TableReader, el: ELData, params: Names) -> tuple[sp.Expr,
         names, what = Names(params.symbols, "parameters"), "one per coordinate: the desired configuration"
     q_d = tuple(reader.expr_list("q_d", names, length=el.n, what=what))
     for i, entry in enumerate(q_d):
-        culprit = _not_smooth_in_t(entry)
+        culprit = first_singular(entry, (TIME,))
         if culprit is not None:
             raise reader.error(f"q_d(t) must be smooth (twice differentiable) for every t >= 0, and "
                                f"'{culprit}' may not be", "q_d", i,
@@ -145,34 +146,6 @@ def _set_point(reader: TableReader, el: ELData, params: Names) -> tuple[sp.Expr,
                                           "tanh and atan of such terms (no abs, sign, sat, sqrt, log, tan, "
                                           "asin, acos, atan2, and no t in a denominator).")
     return q_d
-
-
-#: Functions that are smooth on the whole real line: a reference built from them is C^2 for all
-#: t, so q_d'' exists everywhere and the exact error dynamics hold for all t >= 0.
-_SMOOTH_FUNCTIONS = (sp.sin, sp.cos, sp.exp, sp.sinh, sp.cosh, sp.tanh, sp.atan)
-
-
-def _not_smooth_in_t(expr: sp.Expr) -> str | None:
-    """The first sub-expression of a reference q_d(t) that is not certainly smooth in t, or None.
-
-    Conservative by construction: a node that involves t must be arithmetic with non-negative
-    integer powers, or one of the entire functions above; everything else (|t|, sqrt(t), 1/t,
-    tan(t)) is refused rather than risk a q_d'' that is undefined somewhere on [0, oo).
-    """
-    if TIME not in expr.free_symbols:
-        return None
-    if expr.is_Symbol or expr.is_Add or expr.is_Mul:
-        pass
-    elif expr.is_Pow:
-        if TIME in expr.base.free_symbols and not (expr.exp.is_Integer and expr.exp >= 0):
-            return str(expr)
-    elif not isinstance(expr, _SMOOTH_FUNCTIONS):
-        return str(expr)
-    for arg in expr.args:
-        culprit = _not_smooth_in_t(arg)
-        if culprit is not None:
-            return culprit
-    return None
 
 
 def _words(text: str) -> set[str]:

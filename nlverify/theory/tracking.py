@@ -30,7 +30,43 @@ import sympy as sp
 from nlverify.model.system import TIME, ClosedLoop, symbol
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 
-__all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols"]
+__all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols", "first_singular"]
+
+#: Functions defined (and finite) on the whole real line. Smooth ones may build a reference
+#: q_d(t) (it is differentiated twice); the merely bounded ones (|x|, sign, sat) may appear in a
+#: plant as friction, which computed torque cancels exactly.
+SMOOTH_FUNCTIONS = (sp.sin, sp.cos, sp.exp, sp.sinh, sp.cosh, sp.tanh, sp.atan)
+DEFINED_FUNCTIONS = SMOOTH_FUNCTIONS + (sp.Abs, sp.sign)
+
+
+def first_singular(expr: sp.Expr, symbols, functions=SMOOTH_FUNCTIONS) -> str | None:
+    """The first sub-expression over ``symbols`` that may be undefined (or, with the default
+    ``functions``, non-smooth) somewhere on the real line; None when there is none.
+
+    Conservative by construction: a node that involves the symbols must be arithmetic with
+    non-negative integer powers, or one of ``functions``; 1/x, sqrt(x), log(x), tan(x), ... are
+    reported rather than risk a field (or a q_d'') that is undefined somewhere.
+    """
+    symbols = set(symbols)
+    if not (expr.free_symbols & symbols):
+        return None
+    if expr.is_Symbol or expr.is_Add or expr.is_Mul:
+        pass
+    elif expr.is_Pow:
+        if expr.base.free_symbols & symbols and not (expr.exp.is_Integer and expr.exp >= 0):
+            return str(expr)
+    elif not isinstance(expr, functions) and type(expr).__name__ not in _NAMED_OK.get(functions, ()):
+        return str(expr)
+    for arg in expr.args:
+        culprit = first_singular(arg, symbols, functions)
+        if culprit is not None:
+            return culprit
+    return None
+
+
+# ``sat`` is the spec parser's own function class (nlverify.spec.expr), known here by name only:
+# theory stays free of the spec layer
+_NAMED_OK = {DEFINED_FUNCTIONS: ("sat",)}
 
 
 @dataclass(frozen=True)
@@ -106,15 +142,17 @@ def error_dynamics(loop: ClosedLoop, numeric, errors: tuple[sp.Symbol, ...]) -> 
     failures = []
     for i in range(G.rows):
         normal, atoms = _normal(G[i])
-        num, den = sp.fraction(normal)
+        # constant atoms (pi, sqrt(2), sin(1) in gains) go back: they are coefficients, not variables
+        constants = {d: a for a, d in atoms.items() if not (a.free_symbols & (set(errors) | {TIME}))}
+        num, den = (part.xreplace(constants) for part in sp.fraction(normal))
         poly_vars = set(errors)
-        if den.free_symbols or not (num.free_symbols <= poly_vars):
+        if den.free_symbols or decide_zero(den) is not False or not (num.free_symbols <= poly_vars):
             # not a polynomial in E alone: t, an atom or a denominator survived the cancellation
             back = {d: a for a, d in atoms.items()}
             failures.append((i, normal.xreplace(back)))
             continue
         poly = sp.Poly(num / den, *errors)
-        if poly.total_degree() > 1 or poly.coeff_monomial(1) != 0:
+        if poly.total_degree() > 1 or decide_zero(poly.coeff_monomial(1)) is not True:
             failures.append((i, sp.expand(num / den)))
             continue
         for j, e in enumerate(errors):
