@@ -45,6 +45,7 @@ from nlverify.model.system import TIME, Controller, Plant
 from nlverify.spec.expr import sat
 from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
+from nlverify.theory.tracking import first_singular
 
 __all__ = ["ELControl", "EL_CONTROLLER_KINDS", "TRACKING_KINDS", "build_controller"]
 
@@ -135,7 +136,16 @@ def _set_point(reader: TableReader, el: ELData, params: Names) -> tuple[sp.Expr,
         what = "one per coordinate: the desired configuration, constant or a trajectory q_d(t)"
     else:
         names, what = Names(params.symbols, "parameters"), "one per coordinate: the desired configuration"
-    return tuple(reader.expr_list("q_d", names, length=el.n, what=what))
+    q_d = tuple(reader.expr_list("q_d", names, length=el.n, what=what))
+    for i, entry in enumerate(q_d):
+        culprit = first_singular(entry, (TIME,))
+        if culprit is not None:
+            raise reader.error(f"q_d(t) must be smooth (twice differentiable) for every t >= 0, and "
+                               f"'{culprit}' may not be", "q_d", i,
+                               suggestion="Build q_d(t) from polynomials in t, sin, cos, exp, sinh, cosh, "
+                                          "tanh and atan of such terms (no abs, sign, sat, sqrt, log, tan, "
+                                          "asin, acos, atan2, and no t in a denominator).")
+    return q_d
 
 
 def _words(text: str) -> set[str]:

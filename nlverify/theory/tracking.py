@@ -30,7 +30,43 @@ import sympy as sp
 from nlverify.model.system import TIME, ClosedLoop, symbol
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 
-__all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols"]
+__all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols", "first_singular"]
+
+#: Functions defined (and finite) on the whole real line. Smooth ones may build a reference
+#: q_d(t) (it is differentiated twice); the merely bounded ones (|x|, sign, sat) may appear in a
+#: plant as friction, which computed torque cancels exactly.
+SMOOTH_FUNCTIONS = (sp.sin, sp.cos, sp.exp, sp.sinh, sp.cosh, sp.tanh, sp.atan)
+DEFINED_FUNCTIONS = SMOOTH_FUNCTIONS + (sp.Abs, sp.sign)
+
+
+def first_singular(expr: sp.Expr, symbols, functions=SMOOTH_FUNCTIONS) -> str | None:
+    """The first sub-expression over ``symbols`` that may be undefined (or, with the default
+    ``functions``, non-smooth) somewhere on the real line; None when there is none.
+
+    Conservative by construction: a node that involves the symbols must be arithmetic with
+    non-negative integer powers, or one of ``functions``; 1/x, sqrt(x), log(x), tan(x), ... are
+    reported rather than risk a field (or a q_d'') that is undefined somewhere.
+    """
+    symbols = set(symbols)
+    if not (expr.free_symbols & symbols):
+        return None
+    if expr.is_Symbol or expr.is_Add or expr.is_Mul:
+        pass
+    elif expr.is_Pow:
+        if expr.base.free_symbols & symbols and not (expr.exp.is_Integer and expr.exp >= 0):
+            return str(expr)
+    elif not isinstance(expr, functions) and type(expr).__name__ not in _NAMED_OK.get(functions, ()):
+        return str(expr)
+    for arg in expr.args:
+        culprit = first_singular(arg, symbols, functions)
+        if culprit is not None:
+            return culprit
+    return None
+
+
+# ``sat`` is the spec parser's own function class (nlverify.spec.expr), known here by name only:
+# theory stays free of the spec layer
+_NAMED_OK = {DEFINED_FUNCTIONS: ("sat",)}
 
 
 @dataclass(frozen=True)
@@ -69,6 +105,17 @@ def _opaque(expr: sp.Basic, atoms: dict) -> sp.Basic:
         return expr.func(*(_opaque(a, atoms) for a in expr.args))
     if expr.is_Pow and expr.exp.is_Integer:
         return _opaque(expr.base, atoms) ** expr.exp
+    if isinstance(expr, sp.exp):
+        # exp(a + 2 b) = exp(a) exp(b)^2: one atom per exponent monomial, so that exp(-t) and
+        # exp(t) (sympy turns 1/exp(-t) into exp(t)) cancel instead of standing apart
+        out = sp.Integer(1)
+        for term in sp.Add.make_args(sp.expand(expr.args[0])):
+            c, rest = term.as_coeff_Mul()
+            base = sp.exp(rest) if c.is_Integer else sp.exp(term)
+            if base not in atoms:
+                atoms[base] = sp.Dummy()
+            out *= atoms[base] ** (c if c.is_Integer else 1)
+        return out
     if expr not in atoms:
         atoms[expr] = sp.Dummy()
     return atoms[expr]
@@ -95,15 +142,17 @@ def error_dynamics(loop: ClosedLoop, numeric, errors: tuple[sp.Symbol, ...]) -> 
     failures = []
     for i in range(G.rows):
         normal, atoms = _normal(G[i])
-        num, den = sp.fraction(normal)
+        # constant atoms (pi, sqrt(2), sin(1) in gains) go back: they are coefficients, not variables
+        constants = {d: a for a, d in atoms.items() if not (a.free_symbols & (set(errors) | {TIME}))}
+        num, den = (part.xreplace(constants) for part in sp.fraction(normal))
         poly_vars = set(errors)
-        if den.free_symbols or not (num.free_symbols <= poly_vars):
+        if den.free_symbols or decide_zero(den) is not False or not (num.free_symbols <= poly_vars):
             # not a polynomial in E alone: t, an atom or a denominator survived the cancellation
             back = {d: a for a, d in atoms.items()}
             failures.append((i, normal.xreplace(back)))
             continue
         poly = sp.Poly(num / den, *errors)
-        if poly.total_degree() > 1 or poly.coeff_monomial(1) != 0:
+        if poly.total_degree() > 1 or decide_zero(poly.coeff_monomial(1)) is not True:
             failures.append((i, sp.expand(num / den)))
             continue
         for j, e in enumerate(errors):
@@ -154,13 +203,14 @@ def decay_rate(A: sp.MatrixBase) -> tuple[sp.Rational | None, sp.Expr | None, st
     s = sp.Symbol("s")
     p = A.charpoly(s).as_expr()
     abscissa = None
-    try:
-        roots = sp.roots(sp.Poly(p, s))
-        if sum(roots.values()) == n:
-            abscissa = max((sp.re(r) for r in roots), key=lambda v: float(v))
-            abscissa = sp.nsimplify(abscissa) if abscissa.is_Rational else sp.simplify(abscissa)
-    except (NotImplementedError, sp.PolynomialError):
-        abscissa = None
+    # exact roots only from rational factors of degree <= 2 (closed forms that stay readable);
+    # a higher-degree factor leaves the abscissa to a float hint, the rate is still proven
+    factors = sp.factor_list(sp.Poly(p, s))[1]
+    if all(f.degree() <= 2 for f, _ in factors):
+        parts = [sp.re(r) for f, _ in factors for r in sp.roots(f, multiple=True)]
+        if parts:
+            abscissa = max((sp.nsimplify(v) if v.is_Rational else sp.radsimp(v) for v in parts),
+                           key=lambda v: float(sp.N(v, 30)))
     if abscissa is not None:
         guess = float(-abscissa)
     else:
