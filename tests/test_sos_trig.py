@@ -313,3 +313,53 @@ def test_template_las_with_a_trig_v_never_claims_a_ball(tmp_path):
             'property = "LAS"\nmethod = "template"\ntemplate = "omega^2/2 + a*(1 - cos(theta)) + theta*omega/10"\n'
             "region = { ball = 0.5 }")
     assert c.status.label != "pass"
+
+
+# --- disproofs about the original field (Krawczyk test in ball arithmetic) ----------------------
+
+def test_the_upright_equilibrium_of_the_undamped_pendulum_disproves_gas():
+    from nlverify.certify.trig import disprove_recast
+    import re
+
+    why = disprove_recast(pendulum(kp=sp.Integer(0), kd=sp.Integer(0)), "GAS")
+    assert why is not None
+    theta, r = map(float, re.search(r"theta = ([-\d.e]+) \+/- ([\d.e-]+)", why).groups())
+    assert abs(abs(theta) - np.pi) <= r          # the box holds theta = +-pi, the upright pendulum
+
+
+def test_a_weak_spring_equilibrium_is_found_where_sinc_equals_minus_kp_over_a():
+    from scipy.optimize import brentq
+    from nlverify.certify.trig import disprove_recast
+    import re
+
+    why = disprove_recast(pendulum(kp=sp.Integer(1)), "GAS")
+    theta, r = map(float, re.search(r"theta = ([-\d.e]+) \+/- ([\d.e-]+)", why).groups())
+    a = 9.81
+    # the equilibria solve a sin t + t = 0 (kp = 1): roots in (pi, 3 pi / 2) and (3 pi / 2, 2 pi), +-
+    roots = [brentq(lambda t: a * np.sin(t) + t, lo, hi) for lo, hi in ((np.pi, 1.5 * np.pi), (1.5 * np.pi, 2 * np.pi))]
+    assert any(abs(abs(theta) - t0) <= r + 1e-12 for t0 in roots)
+
+
+def test_no_disproof_for_the_gas_pendulum_or_for_las():
+    from nlverify.certify.trig import disprove_recast
+
+    assert disprove_recast(pendulum(), "GAS") is None       # kp > a: theta = 0 is the only equilibrium
+    assert disprove_recast(pendulum(kp=sp.Integer(0), kd=sp.Integer(0)), "LAS") is None
+
+
+@pytest.mark.solver
+def test_a_certified_level_set_never_holds_the_other_equilibrium(tmp_path):
+    """kp = 1: LAS holds, GAS does not. Whatever level c the template search proves, {V <= c} is in
+    the region of attraction, so it must stay below V at the second equilibrium theta* (a sin t + t = 0)."""
+    from scipy.optimize import brentq
+
+    c = one(tmp_path, "-a*sin(theta) - theta - 5*omega",
+            'property = "LAS"\nmethod = "template"\ntemplate = "omega^2/2 + a*(1 - cos(theta)) + theta^2/2"\n'
+            "region = { estimate = true }")
+    a = 9.81
+    t0 = brentq(lambda t: a * np.sin(t) + t, np.pi, 1.5 * np.pi)
+    v_star = a * (1 - np.cos(t0)) + t0**2 / 2
+    if c.status.label == "pass":
+        assert float(Fraction(c.evidence["level"])) < v_star
+    else:
+        assert c.status.label == "inconclusive"

@@ -30,8 +30,11 @@ def _jacobian(loop: PolynomialLoop) -> sp.Matrix:
 def disprove(loop: PolynomialLoop, prop: str) -> str | None:
     """A proven reason why the claimed stability property fails, or None."""
     if loop.recast:
-        # the lifted field has equilibria off the graph of (sin, cos): none of these tests applies
-        return None
+        # the lifted field has equilibria off the graph of (sin, cos): only a proof about the
+        # original field (certify.trig, interval Krawczyk test) may refute the claim
+        from nlverify.certify.trig import disprove_recast
+
+        return disprove_recast(loop, prop)
     A, F, symbols = _jacobian(loop)
     linear = all(sum(e) <= 1 for fi in loop.f for e in poly_terms(fi)) and \
         all(sum(e) == 0 for e in poly_terms(loop.multiplier))

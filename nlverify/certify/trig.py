@@ -57,7 +57,7 @@ from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field
 from nlverify.model.system import as_sympy
 
 __all__ = ["trig_loop", "Fact", "graph_facts", "lift_expr", "recast_text", "display_expr", "uses_recast",
-           "describe_recast"]
+           "describe_recast", "disprove_recast"]
 
 
 @dataclass(frozen=True)
@@ -215,3 +215,132 @@ def describe_recast(loop: PolynomialLoop) -> list[dict]:
     return [{"angle": a, "sin": s, "one_minus_cos": v, "meaning": f"{s} = sin({a}), {v} = 1 - cos({a})"}
             for a, s, v in loop.recast]
 
+
+
+def _on_graph(loop: PolynomialLoop, x, sin, cos, one):
+    """The lifted point (x, sin theta, 1 - cos theta) of a state x (floats or arb balls)."""
+    idx = {name: i for i, name in enumerate(loop.names)}
+    point = list(x)
+    for angle, _, _ in loop.recast:
+        t = x[idx[angle]]
+        point += [sin(t), one - cos(t)]
+    return point
+
+
+def _eval(terms: dict, point, zero):
+    total = zero
+    for e, c in terms.items():
+        term = c
+        for xi, k in zip(point, e):
+            if k:
+                term = term * xi ** k
+        total = total + term
+    return total
+
+
+def _original_jacobian_terms(loop: PolynomialLoop):
+    """dF_i/dx_k of the original field on the graph, as lifted partials: ∂f_i/∂x_k plus, for an
+    angle x_k, ∂f_i/∂s cos x_k + ∂f_i/∂v sin x_k (chain rule through s = sin, v = 1 - cos)."""
+    from nlverify.certify.poly import poly_terms
+
+    ns = loop.n_states
+    idx = {name: i for i, name in enumerate(loop.names)}
+    rows = []
+    for i in range(ns):
+        row = []
+        for k in range(ns):
+            part = {"x": poly_terms(loop.f[i].diff(loop.gens[k]))}
+            for angle, sname, vname in loop.recast:
+                if idx[angle] == k:
+                    part["s"] = poly_terms(loop.f[i].diff(loop.gens[idx[sname]]))
+                    part["v"] = poly_terms(loop.f[i].diff(loop.gens[idx[vname]]))
+            row.append(part)
+        rows.append(row)
+    return rows
+
+
+def disprove_recast(loop: PolynomialLoop, prop: str, tries: int = 40) -> str | None:
+    """A proven second equilibrium of the ORIGINAL closed loop (GAS is then false), or None.
+
+    Candidates come from a float Newton solve of F(x) = f(x, sin, 1 - cos) = 0 (f = D F with D > 0,
+    so the zeros are F's); each is proven by the Krawczyk test in arb ball arithmetic:
+    K(X) = m - Y F(m) + (I - Y J(X))(X - m) inside the interior of the box X implies a zero of F in
+    X (Y any matrix: a float inverse of J(m)). The box must exclude the origin."""
+    if prop not in ("GAS", "exponential"):
+        return None
+    import numpy as np
+    from flint import arb, fmpq
+    from scipy.optimize import fsolve
+
+    ns = loop.n_states
+    f_terms = [{e: float(c) for e, c in _terms(loop.f[i]).items()} for i in range(ns)]
+    f_exact = [{e: arb(fmpq(c.numerator, c.denominator)) for e, c in _terms(loop.f[i]).items()} for i in range(ns)]
+    jac = _original_jacobian_terms(loop)
+    jac_f = [[{k: {e: float(c) for e, c in t.items()} for k, t in part.items()} for part in row] for row in jac]
+    jac_a = [[{k: {e: arb(fmpq(c.numerator, c.denominator)) for e, c in t.items()} for k, t in part.items()}
+              for part in row] for row in jac]
+    idx = {name: i for i, name in enumerate(loop.names)}
+    angle_col = {idx[a] for a, _, _ in loop.recast}
+
+    def F(x):
+        p = _on_graph(loop, list(x), np.sin, np.cos, 1.0)
+        return np.array([_eval(t, p, 0.0) for t in f_terms])
+
+    def J(x, terms, p, sin, cos, zero):
+        out = []
+        for i in range(ns):
+            row = []
+            for k in range(ns):
+                part = terms[i][k]
+                val = _eval(part["x"], p, zero)
+                if k in angle_col:
+                    val = val + _eval(part.get("s", {}), p, zero) * cos(x[k]) + _eval(part.get("v", {}), p, zero) * sin(x[k])
+                row.append(val)
+            out.append(row)
+        return out
+
+    rng = np.random.default_rng(0)
+    for k in range(tries):
+        x0 = rng.normal(size=ns) * (0.5 + 0.5 * k)
+        try:
+            sol, _, ok, _ = fsolve(F, x0, fprime=lambda x: np.array(J(x, jac_f, _on_graph(loop, list(x), np.sin, np.cos, 1.0),
+                                                                      np.sin, np.cos, 0.0)), full_output=True)
+        except Exception:
+            continue
+        if ok != 1 or not np.all(np.isfinite(sol)) or np.linalg.norm(sol) < 1e-3:
+            continue
+        Jm = np.array(J(sol, jac_f, _on_graph(loop, list(sol), np.sin, np.cos, 1.0), np.sin, np.cos, 0.0))
+        try:
+            Y = np.linalg.inv(Jm)
+        except np.linalg.LinAlgError:
+            continue
+        r = 1e-8 * (1 + float(np.max(np.abs(sol))))
+        X = [arb(float(v), r) for v in sol]
+        m = [arb(float(v)) for v in sol]
+        Fm = [_eval(t, _on_graph(loop, m, lambda z: z.sin(), lambda z: z.cos(), arb(1)), arb(0)) for t in f_exact]
+        JX = J(X, jac_a, _on_graph(loop, X, lambda z: z.sin(), lambda z: z.cos(), arb(1)),
+               lambda z: z.sin(), lambda z: z.cos(), arb(0))
+        Ya = [[arb(float(Y[i, j])) for j in range(ns)] for i in range(ns)]
+        ok_box = True
+        for i in range(ns):
+            Ki = m[i] - sum((Ya[i][j] * Fm[j] for j in range(ns)), arb(0))
+            for j in range(ns):
+                Mij = (arb(1) if i == j else arb(0)) - sum((Ya[i][l] * JX[l][j] for l in range(ns)), arb(0))
+                Ki = Ki + Mij * (X[j] - m[j])
+            if not (Ki.lower() > X[i].lower() and Ki.upper() < X[i].upper()):
+                ok_box = False
+                break
+        if not ok_box or not any(X[i].lower() > 0 or X[i].upper() < 0 for i in range(ns)):
+            continue
+        where = ", ".join(f"{loop.names[i]} = {(float(sol[i]) if abs(sol[i]) > r else 0.0):.10g} +/- {r:.1g}"
+                          for i in range(ns))
+        return (f"there is another equilibrium of the closed loop near e = ({where}) (proven: the Krawczyk "
+                "test in ball arithmetic shows a zero of the vector field in that box, which excludes the "
+                "origin), so the equilibrium is not globally attractive")
+    return None
+
+
+def _terms(p) -> dict:
+    from nlverify.certify.poly import poly_terms
+
+    return poly_terms(p)
