@@ -363,3 +363,22 @@ def test_a_certified_level_set_never_holds_the_other_equilibrium(tmp_path):
         assert float(Fraction(c.evidence["level"])) < v_star
     else:
         assert c.status.label == "inconclusive"
+
+
+@pytest.mark.solver
+def test_soft_gain_pendulum_passes_and_its_stored_v_behaves_on_a_sample():
+    """kp = 5 < a (unique equilibrium, GAS): the degree-4 certificate passes; independently of the
+    verifier, its V is > 0 and dV/dt < 0 along the ORIGINAL pendulum on a grid (a sanity check)."""
+    claims = statuses(ROOT / "specs" / "pendulum-pd-soft-gain-gas-sos.toml")
+    assert {k: c.status.label for k, c in claims.items()} == {"gas-sos4": "pass", "las-energy-level": "pass"}
+    data = json.loads((ROOT / "specs" / "certificates" / "pendulum-pd-soft-gain-gas-sos4.json").read_text())
+    assert [r["angle"] for r in data["recast"]] == ["theta"]
+    V = sum(sp.Rational(c) * th**e[0] * om**e[1] * S**e[2] * Vv**e[3] for e, c in data["V"]["terms"])
+    a, kp, kd = 9.81, 5.0, 5.0
+    on_graph = {S: sp.sin(th), Vv: 1 - sp.cos(th)}
+    W = V.xreplace(on_graph)
+    Wdot = sp.diff(W, th) * om + sp.diff(W, om) * (-a * sp.sin(th) - kp * th - kd * om)
+    fW, fWdot = sp.lambdify((th, om), W, "numpy"), sp.lambdify((th, om), Wdot, "numpy")
+    T, O = np.meshgrid(np.linspace(-20, 20, 301), np.linspace(-20, 20, 301))
+    keep = (T**2 + O**2) > 1e-6
+    assert (fW(T, O)[keep] > 0).all() and (fWdot(T, O)[keep] < 0).all()
