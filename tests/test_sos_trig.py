@@ -382,3 +382,14 @@ def test_soft_gain_pendulum_passes_and_its_stored_v_behaves_on_a_sample():
     T, O = np.meshgrid(np.linspace(-20, 20, 301), np.linspace(-20, 20, 301))
     keep = (T**2 + O**2) > 1e-6
     assert (fW(T, O)[keep] > 0).all() and (fWdot(T, O)[keep] < 0).all()
+
+
+def test_the_inverted_pendulum_with_a_weak_spring_is_unstable():
+    from nlverify.certify.trig import disprove_recast
+
+    # theta'' = +a sin(theta) - kp theta - kd omega (upright, kp = 5 < a): p(l) = l^2 + kd l + (kp - a)
+    loop = pendulum(a=-A, kp=sp.Integer(5))
+    for prop in ("GAS", "LAS"):
+        why = disprove_recast(loop, prop)
+        assert why is not None and "positive real eigenvalue" in why and str(5 - A) in why
+    assert disprove_recast(pendulum(a=-A, kp=sp.Integer(20)), "LAS") is None   # kp > a: stable

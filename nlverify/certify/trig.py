@@ -17,7 +17,8 @@ formulas (``expand(trig=True)``). A constant phase is refused: sin(theta + 157/2
 cos(157/200) sin(theta) + sin(157/200) cos(theta), and sin(q), cos(q) are transcendental for
 every rational q != 0 (Lindemann), so the coefficients leave QQ, where every certificate lives.
 The same holds for an angle whose equilibrium value is not 0. (Phases that sympy evaluates
-exactly — multiples of pi/2 — are fine: sin(theta + pi/2) is cos(theta).)
+exactly and rationally — multiples of pi/2 — are fine: sin(theta + pi/2) is cos(theta); pi/3
+brings sqrt(3) and is refused like any irrational coefficient.)
 
 Semialgebraic facts on the graph G = {(x, sin theta, 1 - cos theta)} (theta = theta_j, s = s_j,
 v = v_j):
@@ -72,10 +73,6 @@ class Fact:
     @property
     def degree(self) -> int:
         return max(sum(e) for e in self.terms)
-
-
-def _symbols(loop: PolynomialLoop) -> list[sp.Symbol]:
-    return [sp.Symbol(n, real=True) for n in loop.names]
 
 
 def graph_facts(loop: PolynomialLoop) -> list[Fact]:
@@ -259,13 +256,49 @@ def _original_jacobian_terms(loop: PolynomialLoop):
     return rows
 
 
+def _positive_real_eigenvalue(loop: PolynomialLoop) -> str | None:
+    """The original field's linearization at 0, exactly: A_ik = df_i/dx_k + [x_k = theta_j] df_i/ds_j
+    at the origin (s = sin, v = 1 - cos: ds/dtheta = cos 0 = 1, dv/dtheta = sin 0 = 0), divided by
+    D(0) > 0 (f = D F and F(0) = 0, so d(DF)(0) = D(0) dF(0)). A monic characteristic polynomial that
+    is negative at 0 has a positive real root: the equilibrium is unstable (Lyapunov's indirect method)."""
+    from nlverify.certify.poly import poly_terms
+
+    ns = loop.n_states
+    zero = tuple([0] * loop.n)
+    d0 = poly_terms(loop.multiplier).get(zero, Fraction(0))
+    if d0 <= 0:
+        return None
+    idx = {name: i for i, name in enumerate(loop.names)}
+    sin_of = {idx[a]: idx[s] for a, s, _ in loop.recast}
+
+    def linear(p, j):
+        e = tuple(1 if i == j else 0 for i in range(loop.n))
+        return poly_terms(p).get(e, Fraction(0))
+
+    A = sp.Matrix(ns, ns, lambda i, k: sp.Rational(0))
+    for i in range(ns):
+        for k in range(ns):
+            a = linear(loop.f[i], k) + (linear(loop.f[i], sin_of[k]) if k in sin_of else 0)
+            A[i, k] = sp.Rational(a.numerator, a.denominator) / sp.Rational(d0.numerator, d0.denominator)
+    p0 = A.charpoly().all_coeffs()[-1]
+    if p0 < 0:
+        return ("the linearization of the closed loop at the equilibrium has a positive real eigenvalue "
+                f"(exact: its characteristic polynomial is {p0} < 0 at 0 and positive at +infinity), so the "
+                "equilibrium is unstable")
+    return None
+
+
 def disprove_recast(loop: PolynomialLoop, prop: str, tries: int = 40) -> str | None:
-    """A proven second equilibrium of the ORIGINAL closed loop (GAS is then false), or None.
+    """A proven reason why the claimed stability fails for the ORIGINAL closed loop, or None: a
+    positive real eigenvalue of its exact linearization (any property), or (GAS) a second equilibrium.
 
     Candidates come from a float Newton solve of F(x) = f(x, sin, 1 - cos) = 0 (f = D F with D > 0,
     so the zeros are F's); each is proven by the Krawczyk test in arb ball arithmetic:
     K(X) = m - Y F(m) + (I - Y J(X))(X - m) inside the interior of the box X implies a zero of F in
     X (Y any matrix: a float inverse of J(m)). The box must exclude the origin."""
+    unstable = _positive_real_eigenvalue(loop)
+    if unstable is not None:
+        return unstable
     if prop not in ("GAS", "exponential"):
         return None
     import numpy as np
