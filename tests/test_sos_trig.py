@@ -313,3 +313,83 @@ def test_template_las_with_a_trig_v_never_claims_a_ball(tmp_path):
             'property = "LAS"\nmethod = "template"\ntemplate = "omega^2/2 + a*(1 - cos(theta)) + theta*omega/10"\n'
             "region = { ball = 0.5 }")
     assert c.status.label != "pass"
+
+
+# --- disproofs about the original field (Krawczyk test in ball arithmetic) ----------------------
+
+def test_the_upright_equilibrium_of_the_undamped_pendulum_disproves_gas():
+    from nlverify.certify.trig import disprove_recast
+    import re
+
+    why = disprove_recast(pendulum(kp=sp.Integer(0), kd=sp.Integer(0)), "GAS")
+    assert why is not None
+    theta, r = map(float, re.search(r"theta = ([-\d.e]+) \+/- ([\d.e-]+)", why).groups())
+    assert abs(abs(theta) - np.pi) <= r          # the box holds theta = +-pi, the upright pendulum
+
+
+def test_a_weak_spring_equilibrium_is_found_where_sinc_equals_minus_kp_over_a():
+    from scipy.optimize import brentq
+    from nlverify.certify.trig import disprove_recast
+    import re
+
+    why = disprove_recast(pendulum(kp=sp.Integer(1)), "GAS")
+    theta, r = map(float, re.search(r"theta = ([-\d.e]+) \+/- ([\d.e-]+)", why).groups())
+    a = 9.81
+    # the equilibria solve a sin t + t = 0 (kp = 1): roots in (pi, 3 pi / 2) and (3 pi / 2, 2 pi), +-
+    roots = [brentq(lambda t: a * np.sin(t) + t, lo, hi) for lo, hi in ((np.pi, 1.5 * np.pi), (1.5 * np.pi, 2 * np.pi))]
+    assert any(abs(abs(theta) - t0) <= r + 1e-12 for t0 in roots)
+
+
+def test_no_disproof_for_the_gas_pendulum_or_for_las():
+    from nlverify.certify.trig import disprove_recast
+
+    assert disprove_recast(pendulum(), "GAS") is None       # kp > a: theta = 0 is the only equilibrium
+    assert disprove_recast(pendulum(kp=sp.Integer(0), kd=sp.Integer(0)), "LAS") is None
+
+
+@pytest.mark.solver
+def test_a_certified_level_set_never_holds_the_other_equilibrium(tmp_path):
+    """kp = 1: LAS holds, GAS does not. Whatever level c the template search proves, {V <= c} is in
+    the region of attraction, so it must stay below V at the second equilibrium theta* (a sin t + t = 0)."""
+    from scipy.optimize import brentq
+
+    c = one(tmp_path, "-a*sin(theta) - theta - 5*omega",
+            'property = "LAS"\nmethod = "template"\ntemplate = "omega^2/2 + a*(1 - cos(theta)) + theta^2/2"\n'
+            "region = { estimate = true }")
+    a = 9.81
+    t0 = brentq(lambda t: a * np.sin(t) + t, np.pi, 1.5 * np.pi)
+    v_star = a * (1 - np.cos(t0)) + t0**2 / 2
+    if c.status.label == "pass":
+        assert float(Fraction(c.evidence["level"])) < v_star
+    else:
+        assert c.status.label == "inconclusive"
+
+
+@pytest.mark.solver
+def test_soft_gain_pendulum_passes_and_its_stored_v_behaves_on_a_sample():
+    """kp = 5 < a (unique equilibrium, GAS): the degree-4 certificate passes; independently of the
+    verifier, its V is > 0 and dV/dt < 0 along the ORIGINAL pendulum on a grid (a sanity check)."""
+    claims = statuses(ROOT / "specs" / "pendulum-pd-soft-gain-gas-sos.toml")
+    assert {k: c.status.label for k, c in claims.items()} == {"gas-sos4": "pass", "las-energy-level": "pass"}
+    data = json.loads((ROOT / "specs" / "certificates" / "pendulum-pd-soft-gain-gas-sos4.json").read_text())
+    assert [r["angle"] for r in data["recast"]] == ["theta"]
+    V = sum(sp.Rational(c) * th**e[0] * om**e[1] * S**e[2] * Vv**e[3] for e, c in data["V"]["terms"])
+    a, kp, kd = 9.81, 5.0, 5.0
+    on_graph = {S: sp.sin(th), Vv: 1 - sp.cos(th)}
+    W = V.xreplace(on_graph)
+    Wdot = sp.diff(W, th) * om + sp.diff(W, om) * (-a * sp.sin(th) - kp * th - kd * om)
+    fW, fWdot = sp.lambdify((th, om), W, "numpy"), sp.lambdify((th, om), Wdot, "numpy")
+    T, O = np.meshgrid(np.linspace(-20, 20, 301), np.linspace(-20, 20, 301))
+    keep = (T**2 + O**2) > 1e-6
+    assert (fW(T, O)[keep] > 0).all() and (fWdot(T, O)[keep] < 0).all()
+
+
+def test_the_inverted_pendulum_with_a_weak_spring_is_unstable():
+    from nlverify.certify.trig import disprove_recast
+
+    # theta'' = +a sin(theta) - kp theta - kd omega (upright, kp = 5 < a): p(l) = l^2 + kd l + (kp - a)
+    loop = pendulum(a=-A, kp=sp.Integer(5))
+    for prop in ("GAS", "LAS"):
+        why = disprove_recast(loop, prop)
+        assert why is not None and "positive real eigenvalue" in why and str(5 - A) in why
+    assert disprove_recast(pendulum(a=-A, kp=sp.Integer(20)), "LAS") is None   # kp > a: stable
