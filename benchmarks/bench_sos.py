@@ -75,11 +75,22 @@ def vdp():
     return loop_from_field([x1, x2], [-x2, x1 + (x1**2 - 1) * x2])
 
 
+REPEAT = 1
+
+
 def run(name, loop, setup, peer_text="n/a"):
+    """One row: the fastest of REPEAT searches (the machine is shared; the minimum is the least noisy)."""
     tag = setup.relaxation + ("+csp" if setup.sparsity != "none" else "") + ("+sym" if setup.symmetry else "")
-    t = time.perf_counter()
-    out = search(loop, setup)
-    total = time.perf_counter() - t
+    best = None
+    for _ in range(REPEAT):
+        t = time.perf_counter()
+        out = search(loop, setup)
+        total = time.perf_counter() - t
+        if best is None or total < best[0]:
+            best = (total, out)
+        if total > 5:  # long rows are measured once
+            break
+    total, out = best
     tm = out.timings
     ok = "proven" if out.found else "not proven"
     print(f"| {name:28} | {tag:9} | {tm.get('build', 0):7.3f} | {tm.get('solve', 0):7.3f} | "
@@ -97,7 +108,11 @@ def main() -> None:
     ap.add_argument("--symmetry", choices=("on", "off", "both"), default="on")
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--no-small", action="store_true", help="skip demo-2 and Van der Pol")
+    ap.add_argument("--repeat", type=int, default=3, help="rows under 5 s: the fastest of this many runs")
     args = ap.parse_args()
+    global REPEAT
+    REPEAT = max(1, args.repeat)
+    search(chain(2), Setup("GAS", "sos", 2))  # warm-up: imports and first-call costs are not timed
     syms = {"on": (True,), "off": (False,), "both": (True, False)}[args.symmetry]
     cones = [(c.split("+")[0], "correlative" if c.endswith("+csp") else "none") for c in args.cones.split(",")]
     global PEER

@@ -266,3 +266,86 @@ def test_project_affine_is_the_exact_minimum_norm_correction_per_component():
     assert project_affine(rows, [F(0), F(3)], [fmpq(2), fmpq(2), fmpq(1), fmpq(1), fmpq(0)]) == [2, 2, 1, 1, 0]
     # dependent rows are handled (rank 1)
     assert project_affine([{0: F(1)}, {0: F(2)}], [F(1), F(2)], [fmpq(0)]) == [1]
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("relaxation", ["sos", "sdsos", "dsos"])
+@pytest.mark.parametrize("symmetry", [True, False])
+def test_direct_clarabel_form_matches_the_cvxpy_model(relaxation, symmetry):
+    """The hand-written standard form and cvxpy's compilation are one convex program: the same
+    optimal trace, the same feasibility verdict, both satisfying the coefficient matching."""
+    from nlverify.certify.program import assemble
+    from nlverify.certify.sdp import solve
+
+    loop = chain(3)
+    prog, lay = build_program(loop, Setup("GAS", "sos", 4, relaxation, symmetry=symmetry))
+    prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(1)) for grp in
+                         [ks for phi in lay.phi.values() for ks in phi]]
+    data = assemble(prog)
+    direct = solve(prog, data, margin=0.0, relaxation=relaxation)
+    model = solve(prog, data, margin=0.0, relaxation=relaxation, backend="cvxpy")
+    assert direct.usable and model.usable, (direct.status, model.status)
+
+    def trace(res):
+        return sum(float(np.trace(Q)) for Q in res.grams)
+
+    assert abs(trace(direct) - trace(model)) <= 1e-4 * max(1.0, trace(model))
+    for res in (direct, model):
+        vec = np.concatenate([Q.reshape(-1, order="F") for Q in res.grams if Q.size])
+        lhs = data.A_g @ vec - data.A_c @ res.values
+        assert np.max(np.abs(lhs - data.b)) < 1e-6
+        for Q in res.grams:
+            assert np.allclose(Q, Q.T)
+            if len(Q):
+                assert np.linalg.eigvalsh(Q)[0] > -1e-7
+    # an infeasible program is infeasible for both
+    x1 = sp.symbols("x1", real=True)
+    bad = loop_from_field([x1], [x1**3])
+    prog, lay = build_program(bad, Setup("GAS", "sos", 4, relaxation, symmetry=symmetry))
+    prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(1)) for grp in
+                         [ks for phi in lay.phi.values() for ks in phi]]
+    data = assemble(prog)
+    assert not solve(prog, data, margin=0.0, relaxation=relaxation).usable
+    assert not solve(prog, data, margin=0.0, relaxation=relaxation, backend="cvxpy").usable
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("relaxation", ["sos", "sdsos", "dsos"])
+def test_direct_form_with_a_margin_matches_the_cvxpy_model(relaxation):
+    from nlverify.certify.program import assemble
+    from nlverify.certify.sdp import solve
+
+    loop = field(lambda a, b, c: -a**3 - a * c**2, lambda a, b, c: -b - a**2 * b,
+                 lambda a, b, c: -c + 3 * a**2 * c - 3 * c / (c**2 + 1))
+    prog, lay = build_program(loop, Setup("GAS", "sos", 2, relaxation, symmetry=False))
+    prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(1)) for grp in
+                         [ks for phi in lay.phi.values() for ks in phi]]
+    data = assemble(prog)
+    runs = [solve(prog, data, margin=1e-3, relaxation=relaxation, backend=b) for b in ("clarabel", "cvxpy")]
+    assert [r.usable for r in runs] in ([True, True], [False, False])
+    if runs[0].usable:
+        t = [sum(float(np.trace(Q)) for Q in r.grams) for r in runs]
+        assert abs(t[0] - t[1]) <= 1e-4 * max(1.0, t[1])
+        for r in runs:  # the margin holds: every block >= 1e-3 I (up to solver tolerance)
+            assert all(np.linalg.eigvalsh(Q)[0] > 1e-3 - 1e-6 for Q in r.grams if len(Q) and relaxation == "sos")
+
+
+def test_block_projection_is_exact_and_matches_hand_algebra():
+    from flint import fmpq
+
+    from nlverify.certify.exact import gram_polynomial, project_grams
+
+    # blocks [x] and [y, x y] for target 2 x^2 + 3 y^2 + x^2 y^2 + x y^2 (rounded Grams slightly off)
+    b1, b2 = np.array([[1, 0]]), np.array([[0, 1], [1, 1]])
+    Q1 = [[fmpq(19, 10)]]
+    Q2 = [[fmpq(3), fmpq(1, 10)], [fmpq(0), fmpq(1)]]
+    target = {(2, 0): fmpq(2), (0, 2): fmpq(3), (2, 2): fmpq(1), (1, 2): fmpq(1)}
+    P1, P2 = project_grams([(b1, Q1), (b2, Q2)], target)
+    # x^2: only Q1 -> 2. x y^2 is fed by the two off-diagonal entries (1/20 each after exact
+    # symmetrization): the residual 1 - 1/10 is shared equally, 1/20 + 9/20 = 1/2 each
+    assert P1 == [[2]] and P2 == [[3, fmpq(1, 2)], [fmpq(1, 2), 1]]
+    assert all(isinstance(x, type(fmpq(1))) for row in P1 + P2 for x in row)
+    total = gram_polynomial(b1, P1)
+    for e, v in gram_polynomial(b2, P2).items():
+        total[e] = total.get(e, fmpq(0)) + v
+    assert {e: v for e, v in total.items() if v} == target

@@ -54,21 +54,33 @@ def _pairs(basis) -> tuple[list[tuple[int, ...]], np.ndarray]:
         _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
     else:  # too many variables for one int64 key: compare whole rows
         _, first, inverse = np.unique(sums, axis=0, return_index=True, return_inverse=True)
-    exps = [tuple(int(v) for v in sums[k]) for k in first]
+    exps = list(map(tuple, sums[first].tolist()))
     return exps, inverse.reshape(-1)
+
+
+def _objects(Q: list[list[fmpq]]) -> np.ndarray:
+    """Q as a numpy object array of fmpq: elementwise exact arithmetic, looped in C."""
+    m = len(Q)
+    out = np.empty((m, m), dtype=object)
+    for i, row in enumerate(Q):
+        out[i, :] = row
+    return out
+
+
+def _zeros(k: int) -> np.ndarray:
+    out = np.empty(k, dtype=object)
+    out[:] = [fmpq(0)] * k
+    return out
 
 
 def gram_polynomial(basis: np.ndarray, Q: list[list[fmpq]]) -> dict[tuple[int, ...], fmpq]:
     """z^T Q z as {exponent: coefficient}."""
     exps, inv = _pairs(basis)
-    m = len(Q)
-    acc = [fmpq(0)] * len(exps)
-    for i in range(m):
-        row, base = Q[i], i * m
-        for j in range(m):
-            if row[j] != 0:
-                acc[inv[base + j]] += row[j]
-    return {e: v for e, v in zip(exps, acc) if v != 0}
+    if not exps:
+        return {}
+    acc = _zeros(len(exps))
+    np.add.at(acc, inv, _objects(Q).reshape(-1))
+    return {e: v for e, v in zip(exps, acc.tolist()) if v != 0}
 
 
 def project_gram(basis: np.ndarray, Q: list[list[fmpq]], target: dict[tuple[int, ...], fmpq]):
@@ -81,36 +93,39 @@ def project_gram(basis: np.ndarray, Q: list[list[fmpq]], target: dict[tuple[int,
 def project_grams(blocks, target):
     """Joint exact projection of several Gram blocks (a block-diagonal Gram matrix) onto
     {sum_b z_b^T Q_b z_b = target}: each residual is spread over every entry, in every block, that
-    feeds its monomial. None if some target monomial is reached by no block."""
-    where: dict[tuple[int, ...], list[tuple[int, int]]] = {}  # exponent -> [(block, flat i*m+j)]
-    out = []
-    for b, (basis, Q) in enumerate(blocks):
-        m = len(Q)
-        M = [list(row) for row in Q]
-        for i in range(m):  # symmetrize exactly first
-            for j in range(i + 1, m):
-                if M[i][j] != M[j][i]:
-                    mean = (M[i][j] + M[j][i]) / 2
-                    M[i][j] = M[j][i] = mean
-        out.append(M)
+    feeds its monomial (the Frobenius-nearest correction: one equal share per entry). None if some
+    target monomial is reached by no block. Exact fmpq throughout (numpy object arrays)."""
+    index: dict[tuple[int, ...], int] = {}
+    mats, invs = [], []
+    for basis, Q in blocks:
+        M = _objects(Q)
+        if len(Q):
+            M = (M + M.T) / 2  # symmetrize exactly first (a symmetric entry stays as it is)
+        mats.append(M)
         exps, inv = _pairs(basis)
-        order = np.argsort(inv, kind="stable")
-        bounds = np.searchsorted(inv[order], np.arange(len(exps) + 1))
-        for k, e in enumerate(exps):
-            where.setdefault(e, []).extend((b, int(f)) for f in order[bounds[k]:bounds[k + 1]])
-    if any(e not in where for e, v in target.items() if v != 0):
+        ids = np.array([index.setdefault(e, len(index)) for e in exps], dtype=np.int64)
+        invs.append(ids[inv] if len(exps) else np.zeros(0, dtype=np.int64))
+    if any(e not in index for e, v in target.items() if v != 0):
         return None
-    for e, entries in where.items():
-        have = fmpq(0)
-        for b, f in entries:
-            m = len(out[b])
-            have += out[b][f // m][f % m]
-        residual = target.get(e, fmpq(0)) - have
-        if residual != 0:
-            share = residual / len(entries)
-            for b, f in entries:
-                m = len(out[b])
-                out[b][f // m][f % m] += share
+    k = len(index)
+    if not k:
+        return [M.tolist() for M in mats]
+    have = _zeros(k)
+    count = np.zeros(k, dtype=np.int64)
+    for M, inv in zip(mats, invs):
+        if len(inv):
+            np.add.at(have, inv, M.reshape(-1))
+            count += np.bincount(inv, minlength=k)
+    want = _zeros(k)
+    for e, v in target.items():
+        if e in index:
+            want[index[e]] = v
+    share = (want - have) / count.astype(object)  # exact: fmpq / python int; count >= 1 everywhere
+    out = []
+    for M, inv in zip(mats, invs):
+        if len(inv):
+            M = (M.reshape(-1) + share[inv]).reshape(M.shape)
+        out.append(M.tolist())
     return out
 
 
@@ -168,15 +183,18 @@ def is_psd(Q: list[list[fmpq]], *, float_reject: bool = False) -> tuple[bool, st
     m = len(Q)
     if m == 0:
         return True, "empty"
+    # a strictly diagonally dominant matrix with positive diagonal is PD (Gershgorin): O(m^2), and
+    # what DSOS Grams with a margin are, so it comes before any float or LDL^T work
+    if all(Q[i][i] > sum((abs(Q[i][j]) for j in range(m) if j != i), fmpq(0)) for i in range(m)):
+        return True, "strictly diagonally dominant with a positive diagonal (exact)"
     if float_reject and m > 8:
         F = np.array([[float(x) for x in row] for row in Q])
         scale = max(1.0, float(np.max(np.abs(F))))
-        low = float(np.linalg.eigvalsh(F)[0])
-        if low < -1e-7 * scale:
-            return False, f"clearly indefinite (smallest eigenvalue about {low:.3g}; not decided exactly)"
-    # a strictly diagonally dominant matrix with positive diagonal is PD (Gershgorin): O(m^2)
-    if all(Q[i][i] > sum((abs(Q[i][j]) for j in range(m) if j != i), fmpq(0)) for i in range(m)):
-        return True, "strictly diagonally dominant with a positive diagonal (exact)"
+        try:  # Cholesky of F + 1e-7 scale I fails only if F is clearly indefinite (cheaper than eigvalsh)
+            np.linalg.cholesky(F + 1e-7 * scale * np.eye(m))
+        except np.linalg.LinAlgError:
+            return False, ("clearly indefinite (a float Cholesky factorization of Q + 1e-7 max|Q| I fails; "
+                           "not decided exactly)")
     if _scaled_dominance(Q):
         return True, "generalized diagonally dominant (exact check of Q_ii d_i > sum |Q_ij| d_j)"
     factors, bad = ldl_factors(Q)
