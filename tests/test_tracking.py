@@ -326,3 +326,9 @@ def test_irrational_gains(tmp_path):
     assert result.status is Status.PASS, result.summary
     assert result.evidence["spectral_abscissa"] == "-pi"
     assert 3.1 < float(sp.Rational(result.evidence["decay_rate"])) < float(sp.pi)
+
+
+def test_expect_false_asserts_no_exponential_tracking(tmp_path):
+    claim = _claim("tracking_error") + "\nexpect = false"
+    assert _result(_spec(tmp_path, claim, kd="[-1]")).status is Status.PASS
+    assert _result(_spec(tmp_path, claim)).status is Status.FAIL

@@ -2,8 +2,9 @@
 
 Every law works on the collocated outputs y = Bᵀ q, y' = Bᵀ q' (B the actuation matrix; B = I
 for a fully actuated arm) with the set-point error ỹ = Bᵀ (q − q_d); ``q_d`` is a configuration
-(n entries, constants; for ``computed_torque`` also a trajectory q_d(t), expressions of t). u* is the constant input that holds q_d: B u* = g(q_d), the gravity
-vector "evaluated at the desired position" of Eqs. (62)-(65).
+(n entries, constants; for ``computed_torque`` also a trajectory q_d(t), smooth expressions of
+t). u* is the constant input that holds q_d: B u* = g(q_d), the gravity vector "evaluated at
+the desired position" of Eqs. (62)-(65).
 
 ==================  =====================================================  ====================
 kind                law                                                    controller states
@@ -29,8 +30,9 @@ V_c = ½ ϑᵀ Kd B_f⁻¹ ϑ + ½ ỹᵀ Kp ỹ − yᵀ u*, F_c = ½ qc'ᵀ Kd
 qc' = −A ϑ from Eq. (54) and u = −∂V_c/∂q_p = −Kp ỹ − Kd ϑ + u* from Eq. (55) (diagonal
 gains commute). Computed torque: with the cancellation q'' = v, the error e = q − q_d(t) obeys
 e'' = v − q_d''; v = q_d'' − Kp e − Kd e' gives e'' + Kd e' + Kp e = 0. The seed's text after
-Eq. (34) prints "− q̈_d", which would leave e'' + Kd e' + Kp e = −2 q̈_d (no tracking). Eq. (61) prints the normalized term with q̃', but the normalization of
-Koditschek that Tomei uses (and Kelly's Eq. (63)) acts on the position error; we use q̃.
+Eq. (34) prints "− q̈_d", which would leave e'' + Kd e' + Kp e = −2 q̈_d (no tracking).
+Eq. (61) prints the normalized term with q̃', but the normalization of Koditschek that Tomei
+uses (and Kelly's Eq. (63)) acts on the position error; we use q̃.
 """
 
 from __future__ import annotations
