@@ -19,6 +19,7 @@ SUITE = [
     ("Euler-Lagrange bounds", ["el_bounds.py"]),
     ("simulation ensembles", ["simulation_ensemble.py"]),
     ("sum-of-squares certificates", ["bench_sos.py", "--budget", "30"]),
+    ("sum-of-squares, sin/cos recast", ["bench_sos_trig.py", "--budget", "30"]),
 ]
 
 

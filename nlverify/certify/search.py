@@ -268,9 +268,18 @@ def search(loop: PolynomialLoop, setup: Setup) -> SearchOutcome:
             outcome.found = found
             return outcome
     if setup.property == "LAS" and loop.recast:
-        outcome.attempts.append("no global degree-%d certificate; the level-set route of a sin/cos-recast "
-                                "loop takes a given V (method = \"template\")" % setup.degree)
-        return outcome
+        # the quadratic V of the ORIGINAL linearization (certify.trig), on a level set proven in
+        # the lifted ring: balls and boxes stay meaningful, as V has no s, v terms
+        from nlverify.certify.trig import quadratic_v
+
+        v = quadratic_v(loop)
+        if v is None:
+            outcome.attempts.append("no global degree-%d certificate, and the original linearization is "
+                                    "not Hurwitz: no quadratic V for a level set" % setup.degree)
+            return outcome
+        outcome.attempts.append("no global degree-%d certificate; trying the original linearization's "
+                                "quadratic V on a level set" % setup.degree)
+        return _search_local(loop, replace(setup, method="template", template=(v, ())), outcome)
     if setup.property == "LAS":
         outcome.attempts.append("no global degree-%d certificate; trying a quadratic V on a level set"
                                 % setup.degree)

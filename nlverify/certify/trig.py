@@ -58,7 +58,7 @@ from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field
 from nlverify.model.system import as_sympy
 
 __all__ = ["trig_loop", "Fact", "graph_facts", "lift_expr", "recast_text", "display_expr", "uses_recast",
-           "describe_recast", "disprove_recast"]
+           "describe_recast", "disprove_recast", "original_linearization", "quadratic_v"]
 
 
 @dataclass(frozen=True)
@@ -256,11 +256,10 @@ def _original_jacobian_terms(loop: PolynomialLoop):
     return rows
 
 
-def _positive_real_eigenvalue(loop: PolynomialLoop) -> str | None:
+def original_linearization(loop: PolynomialLoop) -> sp.Matrix | None:
     """The original field's linearization at 0, exactly: A_ik = df_i/dx_k + [x_k = theta_j] df_i/ds_j
     at the origin (s = sin, v = 1 - cos: ds/dtheta = cos 0 = 1, dv/dtheta = sin 0 = 0), divided by
-    D(0) > 0 (f = D F and F(0) = 0, so d(DF)(0) = D(0) dF(0)). A monic characteristic polynomial that
-    is negative at 0 has a positive real root: the equilibrium is unstable (Lyapunov's indirect method)."""
+    D(0) > 0 (f = D F and F(0) = 0, so d(DF)(0) = D(0) dF(0)). None if D(0) is not a positive number."""
     from nlverify.certify.poly import poly_terms
 
     ns = loop.n_states
@@ -280,6 +279,44 @@ def _positive_real_eigenvalue(loop: PolynomialLoop) -> str | None:
         for k in range(ns):
             a = linear(loop.f[i], k) + (linear(loop.f[i], sin_of[k]) if k in sin_of else 0)
             A[i, k] = sp.Rational(a.numerator, a.denominator) / sp.Rational(d0.numerator, d0.denominator)
+    return A
+
+
+def quadratic_v(loop: PolynomialLoop, den: int = 10**6) -> dict | None:
+    """A candidate V = x^T P x in the ORIGINAL states (no s, v terms) from A^T P + P A = -I on the
+    original linearization, P rounded to rationals; None when A admits none (numerically). Only a
+    candidate: the level-set certificate built on it is what the exact check judges."""
+    import numpy as np
+    from scipy.linalg import solve_continuous_lyapunov
+
+    A = original_linearization(loop)
+    if A is None:
+        return None
+    ns = loop.n_states
+    Af = np.array(A.evalf(), dtype=float)
+    if np.max(np.linalg.eigvals(Af).real) >= -1e-9:
+        return None
+    P = solve_continuous_lyapunov(Af.T, -np.eye(ns))
+    P = (P + P.T) / 2
+    P /= float(np.max(np.abs(P)))
+    v = {}
+    for i in range(ns):
+        for j in range(i, ns):
+            c = Fraction(float(P[i, j]) * (1 if i == j else 2)).limit_denominator(den)
+            if c:
+                e = [0] * loop.n
+                e[i] += 1
+                e[j] += 1
+                v[tuple(e)] = c
+    return v
+
+
+def _positive_real_eigenvalue(loop: PolynomialLoop) -> str | None:
+    """A monic characteristic polynomial of the original linearization that is negative at 0 has a
+    positive real root: the equilibrium is unstable (Lyapunov's indirect method)."""
+    A = original_linearization(loop)
+    if A is None:
+        return None
     p0 = A.charpoly().all_coeffs()[-1]
     if p0 < 0:
         return ("the linearization of the closed loop at the equilibrium has a positive real eigenvalue "
@@ -360,7 +397,9 @@ def disprove_recast(loop: PolynomialLoop, prop: str, tries: int = 40) -> str | N
             for j in range(ns):
                 Mij = (arb(1) if i == j else arb(0)) - sum((Ya[i][l] * JX[l][j] for l in range(ns)), arb(0))
                 Ki = Ki + Mij * (X[j] - m[j])
-            if not (Ki.lower() > X[i].lower() and Ki.upper() < X[i].upper()):
+            # K inside a strictly smaller ball about the same midpoint: inside the interior of X,
+            # decided by arb's rigorous containment (no rounded endpoints compared)
+            if not arb(float(sol[i]), 0.999 * r).contains(Ki):
                 ok_box = False
                 break
         if not ok_box or not any(X[i].lower() > 0 or X[i].upper() < 0 for i in range(ns)):
