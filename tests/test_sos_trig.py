@@ -420,3 +420,17 @@ def test_las_sos_on_a_level_set_of_the_original_linearization(tmp_path):
     c = one(tmp_path, "-a*sin(theta) - theta - 5*omega",
             'property = "LAS"\nmethod = "sos"\ndegree = 2\nregion = { ball = 3.6 }')   # holds theta*: never
     assert c.status.label != "pass"
+
+
+@pytest.mark.solver
+def test_an_unproven_trig_claim_shows_a_state_where_v_increases(tmp_path):
+    """Anti-damped pendulum theta'' = -a sin(theta) + omega/2 with the energy-like template: by hand
+    V' = theta omega + omega^2/2 (the a sin terms cancel), positive at the reported state."""
+    c = one(tmp_path, "-a*sin(theta) + omega/2",
+            'property = "LAS"\nmethod = "template"\ntemplate = "omega^2/2 + a*(1 - cos(theta)) + theta^2/2"\n'
+            "region = { estimate = true }")
+    assert c.status.label == "inconclusive"
+    ce = c.evidence["counterexample"]
+    t, w = Fraction(ce["state"]["theta"]), Fraction(ce["state"]["omega"])
+    assert t * w + w * w / 2 > 0
+    assert abs(float(ce["V_dot_at_state"].strip("[]").split("+/-")[0]) - float(t * w + w * w / 2)) < 1e-9

@@ -94,7 +94,11 @@ def _eval_exact(p, point) -> Fraction:
 
 def counterexample(loop: PolynomialLoop, v_float: dict | None) -> dict | None:
     """A state where V' >= 0 for the candidate V (rounded to rationals), checked exactly."""
-    if not v_float or loop.recast:  # a sample of the lifted space would leave the graph of sin/cos
+    if loop.recast:  # a sample of the lifted space would leave the graph of sin/cos: sample x instead
+        from nlverify.certify.trig import counterexample_recast
+
+        return counterexample_recast(loop, v_float)
+    if not v_float:
         return None
     n = loop.n
     terms = {e: Fraction(c).limit_denominator(10**6) for e, c in v_float.items() if abs(c) > 1e-12}

@@ -416,3 +416,48 @@ def _terms(p) -> dict:
     from nlverify.certify.poly import poly_terms
 
     return poly_terms(p)
+
+
+def counterexample_recast(loop: PolynomialLoop, v_float: dict | None) -> dict | None:
+    """A state x of the ORIGINAL loop where V' > 0 for the candidate V (rounded to rationals), proven
+    in arb ball arithmetic at the rational point (sin, cos evaluated as balls); None if not found.
+
+    V' is the lifted Lie derivative on the graph, i.e. D(x) dW/dt with D > 0: the sign is dW/dt's."""
+    if not v_float:
+        return None
+    import numpy as np
+    from flint import arb, fmpq
+
+    from nlverify.certify.poly import lie_derivative, poly_from_terms, poly_terms
+
+    ns = loop.n_states
+    terms = {e: Fraction(c).limit_denominator(10**6) for e, c in v_float.items() if abs(c) > 1e-12}
+    V = poly_from_terms(loop.ring, terms)
+    vdot = poly_terms(lie_derivative(V, loop.f, loop.gens))
+    if not vdot:
+        return None
+    vf = {e: float(c) for e, c in vdot.items()}
+    rng = np.random.default_rng(1)
+    dirs = rng.normal(size=(2000, ns))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    best, best_x = -np.inf, None
+    for r in (0.05, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0):
+        for x in dirs * r:
+            val = _eval(vf, _on_graph(loop, list(x), np.sin, np.cos, 1.0), 0.0) / r**2
+            if val > best:
+                best, best_x = val, x
+        if best > 1e-9:
+            break
+    if best_x is None or best <= 1e-9:
+        return None
+    point = [Fraction(float(v)).limit_denominator(1000) for v in best_x]
+    balls = [arb(fmpq(p.numerator, p.denominator)) for p in point]
+    exact = {e: arb(fmpq(c.numerator, c.denominator)) for e, c in vdot.items()}
+    value = _eval(exact, _on_graph(loop, balls, lambda z: z.sin(), lambda z: z.cos(), arb(1)), arb(0))
+    if not value > 0:
+        return None
+    return {"state": {loop.names[i]: str(point[i]) for i in range(ns)},
+            "V": loop.display_text(V),
+            "V_dot_at_state": value.str(10, radius=True),
+            "note": "proven in ball arithmetic (python-flint arb, sin/cos as balls): V' > 0 at this state of "
+                    "the original loop for the best candidate V the search found"}
