@@ -254,3 +254,72 @@ def test_derivative_program_is_pruned_and_refuses_what_it_cannot_differentiate()
     with pytest.raises(Unsupported, match="variable exponent"):
         TaylorArbEvaluator(x**y, (x, y))
     assert TaylorArbEvaluator(sp.Abs(sp.Rational(-2)) * x**2, (x,)).at([arb(1)])[2][0][0] == 4
+
+
+# -- the compiled path end to end: the 4-state Pelican arm (Kelly, Santibanez, Loria, Table 5.1) --
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pelican(tmp_path: Path, q_d: str, kd: str, region: str) -> Path:
+    text = (ROOT / "specs" / "pelican-pd-gravity.toml").read_text().split("[[claims]]")[0]
+    text = text.replace("q_d = [0.785, 1.571]", f"q_d = {q_d}").replace("kd = [7, 3]", f"kd = {kd}")
+    text += f'[[claims]]\nid = "roa"\nkind = "lyapunov"\nproperty = "LAS"\nmethod = "quadratic"\nregion = {region}\n'
+    path = tmp_path / "pelican.toml"
+    path.write_text(text)
+    return path
+
+
+def _roa(path: Path):
+    from nlverify.pipeline import verify_files
+
+    design = verify_files([path]).designs[0]
+    assert design.spec_error is None, design.spec_error
+    return {c.id: c for c in design.claims}["roa"]
+
+
+def test_pelican_pd_gravity_ball_is_proven_and_p_solves_the_hand_linearization(tmp_path):
+    c = _roa(_pelican(tmp_path, "[0, 0]", "[7, 3]", "{ ball = 0.1 }"))
+    assert c.status.name == "PASS", c.summary
+    # by hand, about q = q_d = 0: the law cancels g(q) exactly (B u = Kp q~ - Kd q' + g(q)), and
+    # C(q, q') q' is quadratic in q', so the linearization is D(0) q'' = -Kp q - Kd q'
+    R = sp.Rational
+    l1, lc2, m1, m2, I1, I2 = R("0.26"), R("0.0229"), R("6.5225"), R("2.0458"), R("0.1213"), R("0.0116")
+    lc1 = R("0.0983")
+    D0 = sp.Matrix([[m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2) + I1 + I2, m2 * (lc2**2 + l1 * lc2) + I2],
+                    [m2 * (lc2**2 + l1 * lc2) + I2, m2 * lc2**2 + I2]])
+    Kp, Kd = sp.diag(30, 30), sp.diag(7, 3)
+    A = sp.zeros(4, 4)
+    A[:2, 2:] = sp.eye(2)
+    A[2:, :2] = -D0.inv() * Kp
+    A[2:, 2:] = -D0.inv() * Kd
+    P = sp.Matrix([[sp.Rational(x) for x in row] for row in c.evidence["P"]])
+    assert (A.T * P + P * A + sp.eye(4)).applyfunc(sp.simplify) == sp.zeros(4, 4)
+
+
+def test_pelican_with_negative_damping_never_passes(tmp_path):
+    # Kd = -diag(7, 3) pumps energy in: the linearization has eigenvalues in the right half-plane
+    c = _roa(_pelican(tmp_path, "[0, 0]", "[-7, -3]", "{ ball = 0.1 }"))
+    assert c.status.name == "INCONCLUSIVE", c.summary
+
+
+def test_four_state_ball_holding_a_second_equilibrium_never_passes():
+    # two uncoupled damped pendula: (pi, 0, 0, 0) is an equilibrium, inside the ball of radius 3.5
+    from nlverify.certify.conditions import Region
+    from nlverify.certify.smooth import prove_smooth_las
+    from nlverify.spec.loader import load_spec
+
+    text = ('[design]\nname = "twin"\n\n[plant]\nkind = "ode"\nstates = ["a", "va", "b", "vb"]\n'
+            'f = ["va", "-sin(a) - va", "vb", "-sin(b) - vb"]\n\n[[claims]]\nid = "c"\nkind = "lyapunov"\n'
+            'property = "LAS"\nmethod = "quadratic"\nregion = { ball = 3.5 }\n')
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "twin.toml"
+        path.write_text(text)
+        model = load_spec(path).model
+        proof = prove_smooth_las(model, Region(ball=Fraction(7, 2)), max_boxes=4000, seconds=10.0)
+        assert proof.holds is None
+        small = prove_smooth_las(model, Region(ball=Fraction(1, 2)), max_boxes=4000, seconds=10.0)
+        assert small.holds is True, small.reason

@@ -233,8 +233,10 @@ class _Prover:
 
     def __init__(self, states, P: sp.Matrix, V, minus_vdot, max_boxes: int, seconds: float):
         self.states, self.k, self.max_boxes = states, len(states), max_boxes
-        # a wall-clock budget too: interval evaluation of a large -V' (robot arms) is slow per box
-        self.deadline, self.seconds, self.timed_out = time.perf_counter() + seconds, seconds, False
+        # a time budget too: interval evaluation of a large -V' (robot arms) is slow per box. CPU
+        # time of this process, not wall-clock: on a loaded 2-core machine the wall clock would turn
+        # the same proof into pass or inconclusive depending on what else runs
+        self.deadline, self.seconds, self.timed_out = time.process_time() + seconds, seconds, False
         self.Pinv = P.inv()
         # compiled once: V and -V' with their gradients (centred forms), -V' with its Hessian
         self.V_b = _Bounder(V, states)
@@ -248,7 +250,7 @@ class _Prover:
         self.convex: list[Box] = []  # boxes about 0 with Hess(-V') > 0 proven, for every later level
 
     def _late(self) -> bool:
-        if time.perf_counter() > self.deadline:
+        if time.process_time() > self.deadline:
             self.timed_out = True
         return self.timed_out
 
@@ -300,10 +302,11 @@ class _Prover:
                 return "fail"
             if N.inside(box):
                 return "done"
-            if self.V_b.lower_exceeds(box, c_ball):
-                return "done"  # the box misses {V <= c}
+            # -V' first: on a robot arm it settles nearly every box, also outside {V <= c}
             if self.f_b.lower_exceeds(box, zero_ball):
                 return "done"
+            if self.V_b.lower_exceeds(box, c_ball):
+                return "done"  # the box misses {V <= c}
             return "fail" if max(hi - lo for lo, hi in box) < tiny else "split"
 
         ok, count = _cover(tuple((-h, h) for h in hull), classify, self.max_boxes)
@@ -318,7 +321,7 @@ class _Prover:
 
 
     def _budget(self) -> str:
-        return (f"the time budget of {self.seconds:g} s for interval arithmetic ran out ({self.boxes} boxes); "
+        return (f"the time budget of {self.seconds:g} CPU s for interval arithmetic ran out ({self.boxes} boxes); "
                 "the loop's -V' is too costly to bound box by box in this dimension")
 
 

@@ -217,6 +217,22 @@ def _point_min_eig(M: Sequence[Sequence[arb]]) -> float:
     return float(np.linalg.eigvalsh((mid + mid.T) / 2).min())
 
 
+def _identically_zero(e: sp.Expr) -> bool:
+    """simplify(e) == 0, after a cheap proof of the common answer: a ball that excludes 0 at one
+    point shows e is not identically zero (simplify of a trigonometric entry costs ~0.1 s)."""
+    e = as_sympy(e)
+    if e == 0:
+        return True
+    free = sorted(e.free_symbols, key=lambda x: x.name)
+    try:
+        ball = ArbEvaluator(e, free)({x: arb(k + 2) / 7 for k, x in enumerate(free)})
+        if ball.is_finite() and not ball.contains(0):
+            return False
+    except (Unsupported, ZeroDivisionError, ValueError):
+        pass
+    return sp.simplify(e) == 0
+
+
 def _matrix_evaluators(matrix: sp.MatrixBase, variables) -> list[list[ArbEvaluator]]:
     return [[ArbEvaluator(matrix[i, j], variables) for j in range(matrix.cols)] for i in range(matrix.rows)]
 
@@ -226,7 +242,7 @@ def _eig_bound(name: str, matrix: sp.MatrixBase, el: ELData, side: str, rel_tol:
     """Lower bound of inf λ_min(M) (side 'lower') or upper bound of sup λ_max(M) (side 'upper')."""
     sign = 1 if side == "lower" else -1
     matrix = sp.Matrix(matrix) * sign
-    if all(sp.simplify(e) == 0 for e in matrix):
+    if all(_identically_zero(e) for e in matrix):
         return Bound(name, side, 0.0, 0.0, "exact: the matrix is identically zero")
     try:
         domain = configuration_domain(list(matrix), el)
@@ -331,12 +347,13 @@ def bound_k_c(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: i
         evals = [ArbEvaluator(e, tuple(domain)) for e in flat]
     except (Unbounded, Unsupported):
         return Bound("k_c", "upper", value, None, method, gram.boxes)
-    directions = _sphere(n)
+    directions = np.array(_sphere(n))
     best = 0.0
     for point in _grid(domain, 256):
         t = np.array([float(e(point).mid()) for e in evals]).reshape(n, n, n)  # [i, j, k]
-        for y in directions:
-            best = max(best, float(np.linalg.norm(np.einsum("ijk,i->kj", t, y), 2)))
+        # all directions at once: the largest singular value of each C(q, y) (the spectral norm)
+        mats = np.einsum("ijk,mi->mkj", t, directions)
+        best = max(best, float(np.linalg.svd(mats, compute_uv=False).max()))
     return Bound("k_c", "upper", value, best, method, gram.boxes)
 
 
