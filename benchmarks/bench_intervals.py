@@ -7,8 +7,9 @@ Run:  PYTHONPATH=. python benchmarks/bench_intervals.py [--before OLD_TREE] [--q
 unpacked older nlverify, e.g. ``mkdir /tmp/old && git archive 007f346 | tar -x -C /tmp/old``) and
 prints the two side by side. Only APIs both versions have are used (``ArbEvaluator(expr, vars)(values)``,
 ``prove_smooth_las(model, region, seconds=...)``, ``el_bounds``), so the numbers compare like with like.
-Rates are for one evaluation on a small box near the equilibrium; the machine's load moves them by
-about a factor 2, so read ratios within one run.
+Rates are for one evaluation on a small box near the equilibrium. Seconds are CPU seconds of this
+process (``time.process_time``): on a shared 2-core machine the wall clock moves by a factor 2-3
+with the load, CPU time much less.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 PELICAN_Q0 = ("pelican-pd-gravity, q_d = 0, ball 0.1", "q_d = [0, 0]", "{ ball = 0.1 }")
-PELICAN = ("pelican-pd-gravity (shipped q_d), ball 0.2", None, "{ ball = 0.2 }")
+PELICAN = ("pelican-pd-gravity (shipped q_d), ball 0.3", None, "{ ball = 0.3 }")
 
 
 def _pelican_spec(tmp: Path, q_d: str | None, region: str) -> Path:
@@ -39,11 +40,11 @@ def _pelican_spec(tmp: Path, q_d: str | None, region: str) -> Path:
 
 
 def _rate(fn, seconds: float = 1.0) -> float:
-    count, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    count, start = 0, time.process_time()
+    while time.process_time() - start < seconds:
         fn()
         count += 1
-    return count / (time.perf_counter() - start)
+    return count / (time.process_time() - start)
 
 
 def _loop_exprs(model):
@@ -95,14 +96,14 @@ def measure(quick: bool) -> dict:
                 entries = [balls.ArbEvaluator(H[i, j], states) for i in range(len(states)) for j in range(i, len(states))]
                 res[f"{name}|Hessian evals/s (entry by entry)"] = _rate(lambda: [h(box) for h in entries], 0.5)
             if hasattr(balls, "TaylorArbEvaluator"):
-                start = time.perf_counter()
+                start = time.process_time()
                 tay = balls.TaylorArbEvaluator(raw, states, order=2)
-                res[f"{name}|Hessian compile s (compiled AD)"] = time.perf_counter() - start
+                res[f"{name}|Hessian compile s (compiled AD)"] = time.process_time() - start
                 inputs = [box[s] for s in states]
                 res[f"{name}|Hessian evals/s (compiled AD)"] = _rate(lambda: tay.at(inputs), 0.5)
-        start = time.perf_counter()
+        start = time.process_time()
         proof = prove_smooth_las(model, region, seconds=20.0)
-        res[f"{name}|LAS seconds"] = time.perf_counter() - start
+        res[f"{name}|LAS seconds"] = time.process_time() - start
         res[f"{name}|LAS holds"] = proof.holds
         method = proof.evidence.get("method", "")
         res[f"{name}|LAS boxes"] = int(method.split(" over ")[1].split()[0]) if " over " in method else None
@@ -111,9 +112,9 @@ def measure(quick: bool) -> dict:
     if not quick:
         model = load_spec(ROOT / "specs" / "pelican-pid.toml").model
         for bound in ("d_m", "d_M", "k_c", "k_g", "k_v"):
-            start = time.perf_counter()
+            start = time.process_time()
             b = el_bounds(model.plant.structure, model.numeric, (bound,))[bound]
-            res[f"EL bound {bound} (pelican-pid)|seconds"] = time.perf_counter() - start
+            res[f"EL bound {bound} (pelican-pid)|seconds"] = time.process_time() - start
             res[f"EL bound {bound} (pelican-pid)|boxes"] = b.boxes
             res[f"EL bound {bound} (pelican-pid)|value"] = b.value
     return res
