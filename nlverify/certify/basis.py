@@ -11,6 +11,7 @@ weight; the exact check verifies p = z^T Q z regardless, so pruning can never ma
 from __future__ import annotations
 
 from collections.abc import Iterable
+from functools import lru_cache
 
 import numpy as np
 
@@ -33,8 +34,23 @@ def half_box_candidates(support: np.ndarray, n: int) -> np.ndarray:
 
 
 def gram_basis(support: Iterable[tuple[int, ...]], n: int, *, exclude_constant: bool = False) -> np.ndarray:
-    """A pruned Gram basis for a polynomial whose possible monomials are ``support``."""
-    supp = np.array(sorted(set(map(tuple, support))), dtype=np.int64).reshape(-1, n)
+    """A pruned Gram basis for a polynomial whose possible monomials are ``support``.
+
+    A pure function of the support set: memoized, because the exact re-check rebuilds the same
+    conditions for every rounding it tries (the result is read-only)."""
+    key = tuple(sorted({tuple(int(v) for v in e) for e in support}))
+    return _gram_basis(key, n, exclude_constant)
+
+
+@lru_cache(maxsize=256)
+def _gram_basis(support: tuple, n: int, exclude_constant: bool) -> np.ndarray:
+    out = _prune(support, n, exclude_constant)
+    out.flags.writeable = False
+    return out
+
+
+def _prune(support: tuple, n: int, exclude_constant: bool) -> np.ndarray:
+    supp = np.array(support, dtype=np.int64).reshape(-1, n)
     cands = half_box_candidates(supp, n)
     if exclude_constant and len(cands):
         cands = cands[cands.sum(axis=1) > 0]

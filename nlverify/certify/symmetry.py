@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -200,12 +201,22 @@ def split_bases(group: SignGroup, bases, support):
     vanishes (the Newton-polytope diagonal argument, now with fewer pairs). Returns a list."""
     if group.trivial:
         return bases
+    rows = tuple(tuple(map(tuple, np.asarray(b).tolist())) for b in (bases if isinstance(bases, list) else [bases]))
+    supp = tuple(sorted({tuple(int(v) for v in e) for e in support}))
+    return list(_split(group, rows, supp))
+
+
+@lru_cache(maxsize=256)
+def _split(group: SignGroup, rows: tuple, support: tuple) -> tuple:
+    """``split_bases`` on hashable data (memoized: the exact re-check rebuilds the same bases for
+    every rounding it tries); the blocks are read-only."""
     n = group.n
-    blocks = [b for basis in (bases if isinstance(bases, list) else [bases]) for b in group.split(basis)]
+    bases = [np.array(r, dtype=np.int64).reshape(-1, n) for r in rows]
+    blocks = [b for basis in bases for b in group.split(basis)]
     blocks = [np.asarray(b, dtype=np.int64).reshape(-1, n) for b in blocks if len(b)]
     if not blocks:
-        return []
-    supp = np.array(sorted({tuple(int(v) for v in e) for e in support}), dtype=np.int64).reshape(-1, n)
+        return ()
+    supp = np.array(support, dtype=np.int64).reshape(-1, n)
     top = max([int(b.max()) for b in blocks] + [int(supp.max()) if supp.size else 0])
     base = 2 * top + 1
     possible = set(_keys(supp, base).tolist()) if len(supp) else set()
@@ -222,7 +233,9 @@ def split_bases(group: SignGroup, bases, support):
             if keep.any():
                 kept.append(b[keep])
         if sum(len(b) for b in kept) == sum(len(b) for b in blocks):
-            return kept
+            for b in kept:
+                b.flags.writeable = False
+            return tuple(kept)
         blocks = kept
 
 
