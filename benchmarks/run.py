@@ -17,6 +17,7 @@ SUITE = [
     ("feedback linearization", ["bench_feedback_linearization.py", "--max-n", "6"]),
     ("linear systems", ["bench_lti.py"]),
     ("Euler-Lagrange bounds", ["el_bounds.py"]),
+    ("interval arithmetic", ["bench_intervals.py"]),
     ("simulation ensembles", ["simulation_ensemble.py"]),
     ("sum-of-squares certificates", ["bench_sos.py", "--budget", "30"]),
     ("sum-of-squares, sin/cos recast", ["bench_sos_trig.py", "--budget", "30"]),
