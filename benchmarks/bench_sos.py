@@ -94,7 +94,7 @@ def run(name, loop, setup, peer_text="n/a"):
     tm = out.timings
     ok = "proven" if out.found else "not proven"
     print(f"| {name:28} | {tag:9} | {tm.get('build', 0):7.3f} | {tm.get('solve', 0):7.3f} | "
-          f"{tm.get('exact', 0):7.3f} | {total:7.2f} | {ok:10} | {peer_text} |", flush=True)
+          f"{tm.get('exact', 0):7.3f} | {total:7.3f} | {ok:10} | {peer_text} |", flush=True)
     return total
 
 

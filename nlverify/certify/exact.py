@@ -183,6 +183,12 @@ def is_psd(Q: list[list[fmpq]], *, float_reject: bool = False) -> tuple[bool, st
     m = len(Q)
     if m == 0:
         return True, "empty"
+    # necessary, exact and O(m): no negative diagonal entry, and a zero one only with a zero row
+    for i in range(m):
+        if Q[i][i] < 0:
+            return False, f"diagonal entry {i} is negative ({Q[i][i]})"
+        if Q[i][i] == 0 and any(Q[i][j] != 0 for j in range(m)):
+            return False, f"diagonal entry {i} is zero but its row is not"
     # a strictly diagonally dominant matrix with positive diagonal is PD (Gershgorin): O(m^2), and
     # what DSOS Grams with a margin are, so it comes before any float or LDL^T work
     if all(Q[i][i] > sum((abs(Q[i][j]) for j in range(m) if j != i), fmpq(0)) for i in range(m)):

@@ -195,7 +195,9 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found
         elif fixed_v is not None and outcome.best_v is None:
             outcome.best_v = {e: float(c) for e, c in fixed_v.items()}
         tried = []
-        for den, reduce in [(d_, r) for r in (False, True) for d_ in DENOMINATORS]:
+        # a boundary point (margin 0) lives on a face: its reduced basis is the likelier rounding
+        order = (True, False) if margin == 0.0 and not on_face else (False, True)
+        for den, reduce in [(d_, r) for r in order for d_ in DENOMINATORS]:
             t1 = time.perf_counter()
             cand = _candidate(p, lay, res, den, level, reduce)
             verdict = verify_candidate(loop, setup, cand, project=True)
