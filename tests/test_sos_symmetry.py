@@ -349,3 +349,55 @@ def test_block_projection_is_exact_and_matches_hand_algebra():
     for e, v in gram_polynomial(b2, P2).items():
         total[e] = total.get(e, fmpq(0)) + v
     assert {e: v for e, v in total.items() if v} == target
+
+
+SPEC = """
+[design]
+name = "sym-chain"
+title = "the three-state chain, degree-4 SOS"
+
+[plant]
+kind = "ode"
+states = ["x1", "x2", "x3"]
+f = ["-x1 + 0.3*x2**3", "-x2 + 0.3*(x3**3 - x1**3)", "-x3 - 0.3*x2**3"]
+
+[[claims]]
+id = "gas"
+kind = "lyapunov"
+property = "GAS"
+method = "sos"
+degree = 4
+certificate = "c/gas.json"
+"""
+
+
+@pytest.mark.solver
+def test_spec_evidence_certify_and_recheck_with_symmetry(tmp_path):
+    """Through the real entry points: the evidence names the group, the certificate file written
+    by certify (block-named Grams) re-checks with no solver, and an edited number is caught."""
+    import json
+
+    from nlverify.claims.lyapunov import certify_spec
+    from nlverify.pipeline import verify_files
+    from nlverify.spec.loader import load_spec
+
+    spec = tmp_path / "chain.toml"
+    spec.write_text(SPEC)
+    claims = verify_files([spec]).designs[0].claims
+    gas = claims[0]
+    assert gas.status.label == "pass"
+    assert gas.evidence["symmetry"].startswith("sign symmetry: group of order 2^1 = 2")
+    assert "sign symmetry: group of order 2^1" in gas.summary
+    results = certify_spec(load_spec(spec))
+    assert results and results[0].ok, results
+    data = json.loads((tmp_path / "c" / "gas.json").read_text())
+    assert any("#" in name for name in data["grams"])
+    assert "sign symmetry" in data["search"]["symmetry"]
+    rechecked = verify_files([spec]).designs[0].claims[0]
+    assert rechecked.status.label == "pass" and "stored certificate" in rechecked.summary
+    # an edited number (a phi coefficient) breaks the exact identity of its condition
+    key = sorted(data["values"])[0]
+    data["values"][key] = str(Fraction(data["values"][key]) + 1)
+    (tmp_path / "c" / "gas.json").write_text(json.dumps(data))
+    edited = verify_files([spec]).designs[0].claims[0]
+    assert edited.status.label == "fail"
