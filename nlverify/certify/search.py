@@ -44,6 +44,7 @@ class SearchOutcome:
     attempts: list = field(default_factory=list)
     best_v: dict | None = None            # float candidate V (exponent -> float) for a counterexample
     timings: dict = field(default_factory=dict)
+    boundary_infeasible: bool = False     # the last attempt's margin-0 solve had no solution
 
 
 def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
@@ -155,7 +156,9 @@ def _float_v(prog, lay, res) -> dict:
     return v
 
 
-def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found | None:
+def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="all") -> Found | None:
+    """Solve, round, verify one program. ``stage`` "interior" tries only the interior point on the
+    full bases, "rest" everything after it, "all" both (see the plan below)."""
     t0 = time.perf_counter()
     prog, lay = build_program(loop, setup, fixed_v=fixed_v, level=level)
     data = assemble(prog)
@@ -179,6 +182,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found
     # numerically-zero Gram diagonals name the face the solution lives on; then interior points of
     # that face (reduced bases), which rounding survives. The exact check judges every one.
     plan = [(MARGINS[0], False), (0.0, False)] + [(m, True) for m in MARGINS[1:]]
+    plan = {"all": plan, "interior": plan[:1], "rest": plan[1:]}[stage]
     reduced = None
     for margin, on_face in plan:
         if on_face and reduced is None:
@@ -190,6 +194,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="") -> Found
         if not res.usable:
             outcome.attempts.append(f"{label}: solver status {res.status}")
             if margin == 0.0 and not on_face:
+                outcome.boundary_infeasible = True
                 break  # no boundary point either: the conditions are (numerically) infeasible
             continue  # an infeasible margin may only mean a singular face: try the face
         if lay.v_vars or lay.v_unknowns:
@@ -233,12 +238,20 @@ def search(loop: PolynomialLoop, setup: Setup) -> SearchOutcome:
     if loop.recast and setup.property in ("GAS", "LAS"):
         outcome.attempts.append("LaSalle (semidefinite V') is not tried: its ideal argument is not "
                                 "available for sin/cos-recast loops")
+    # LaSalle's program (-V' SOS, no phi_dot) is mostly singular, so its interior attempt on the
+    # full bases is skipped when the strict program has no boundary point either: the boundary
+    # solve of LaSalle's program then settles a "no degree-d V" in one solve instead of two.
+    strict_boundary = True
     for mode in modes:
         s = replace(setup, region=None, decrease=mode)
-        found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ")
+        stage = "rest" if mode == "lasalle" and not strict_boundary else "all"
+        outcome.boundary_infeasible = False
+        found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ", stage=stage)
         if found:
             outcome.found = found
             return outcome
+        if mode == "strict":
+            strict_boundary = not outcome.boundary_infeasible
     if setup.property == "LAS" and loop.recast:
         # the quadratic V of the ORIGINAL linearization (certify.trig), on a level set proven in
         # the lifted ring: balls and boxes stay meaningful, as V has no s, v terms
