@@ -36,17 +36,28 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     if not isinstance(control, ELControl):
         raise reader.error("energy_lyapunov needs one of the article's EL controller kinds", "kind",
                            suggestion="Use controller kind pd_gravity, dirty_derivative or pid.")
+    from nlverify.theory.energy_regions import REGION_KINDS
+
     kind = control.kind
-    default = "LAS" if kind in STRICT_KINDS else "GAS"
-    prop = reader.string("property", default, choices=["GAS", "LAS"])
+    regional = kind in REGION_KINDS
+    default = "LAS" if kind in STRICT_KINDS or regional else "GAS"
+    prop = reader.string("property", default, choices=["GAS", "LAS", "UUB"] if regional else ["GAS", "LAS"])
     eps = reader.number("epsilon", None, positive=True)
     if eps is not None and kind not in STRICT_KINDS:
-        raise reader.error(f"the {kind} certificate is the energy itself (no cross term): epsilon is not used",
-                           "epsilon", suggestion="Remove epsilon; it is searched or fixed for pid loops.")
+        raise reader.error(f"the {kind} certificate has no epsilon cross term" + (
+            "" if regional else " (it is the energy itself)") + ": epsilon is not used",
+            "epsilon", suggestion="Remove epsilon; it is searched or fixed for pid loops.")
+    extra: dict[str, Any] = {}
+    if regional:
+        extra = _read_regional(reader, model, prop)
     region = None
     if reader.has("region"):
+        if prop == "UUB":
+            raise reader.error("a UUB claim takes initial_ball (the ball of initial conditions), not region",
+                               "region", suggestion="Write initial_ball = 0.5; the ultimate bound is computed.")
         table = reader.table("region")
-        n2 = 2 * model.plant.structure.n
+        # (q - q_d, q') for the PID kinds; every loop coordinate (the article's x) for Props. 7, 8
+        n2 = len(model.closed_loop.states) if regional else 2 * model.plant.structure.n
         if table.has("ball") == table.has("box"):
             raise table.error("give exactly one of ball = r or box = [half-widths]",
                               suggestion="For example region = { ball = 0.5 }.")
@@ -62,9 +73,36 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
                 sizes.append(float(v))
             region = Region("box", tuple(sizes))
         table.finish()
-    max_boxes = reader.integer("max_boxes", 6000, minimum=100)
-    budget = float(reader.number("time_budget", 8, positive=True))
-    return {"property": prop, "epsilon": eps, "region": region, "max_boxes": max_boxes, "time_budget": budget}
+    max_boxes = reader.integer("max_boxes", 20000 if regional else 6000, minimum=100)
+    budget = float(reader.number("time_budget", 20 if regional else 8, positive=True))
+    return {"property": prop, "epsilon": eps, "region": region, "max_boxes": max_boxes, "time_budget": budget,
+            **extra}
+
+
+def _read_regional(reader: TableReader, model: Model, prop: str) -> dict[str, Any]:
+    """pd_observer / pi2d keys: initial_ball, gravity_compensation and eta_at_most (UUB only)."""
+    control = model.controller.structure
+    out: dict[str, Any] = {"initial_ball": None, "drop_compensation": False, "eta_at_most": None}
+    uub_keys = ("initial_ball", "gravity_compensation", "eta_at_most")
+    if prop != "UUB":
+        for key in uub_keys:
+            if reader.has(key):
+                raise reader.error(f"{key} belongs to a UUB claim", key,
+                                   suggestion='Write property = "UUB", or remove the key.')
+        return out
+    out["initial_ball"] = float(reader.number("initial_ball", 0.5, positive=True))
+    if reader.has("gravity_compensation"):
+        if control.kind != "pd_observer":
+            raise reader.error("gravity_compensation is a pd_observer option (Eq. (75) with or without u*)",
+                               "gravity_compensation", suggestion="Remove the key.")
+        comp = reader.boolean("gravity_compensation")
+        if comp and not control.gravity_compensation:
+            raise reader.error("the controller has no gravity compensation to keep", "gravity_compensation",
+                               suggestion="Set gravity_compensation = true in [controller] as well, or remove the key.")
+        out["drop_compensation"] = not comp
+    eta = reader.number("eta_at_most", None, positive=True)
+    out["eta_at_most"] = float(eta) if eta is not None else None
+    return out
 
 
 def check_energy(model: Model, claim: Claim) -> Finding:
@@ -82,12 +120,17 @@ def check_energy(model: Model, claim: Claim) -> Finding:
             return finding
         if kind in E.STRICT_KINDS:
             return _check_strict_kind(model, opts)
+        from nlverify.theory.energy_regions import REGION_KINDS
+
+        if kind in REGION_KINDS:
+            return _check_regional(model, opts)
     except (ZeroDivisionError, sp.matrices.exceptions.NonInvertibleMatrixError) as exc:
         return Finding(None, "the template cannot be built for these gains", {"controller": kind},
                        f"a gain matrix the template inverts is singular ({exc}): the filter gain B_f and Ki must "
                        "be invertible")
     return Finding(None, f"no energy template for controller kind '{kind}' yet", {"controller": kind},
-                   "energy_lyapunov covers pd_gravity and dirty_derivative (GAS) and pid (LAS on a region); "
+                   "energy_lyapunov covers pd_gravity and dirty_derivative (GAS), pid (LAS on a region), "
+                   "pd_observer (LAS, UUB) and pi2d (LAS); "
                    "use local_exponential_stability, a lyapunov claim with an explicit V, or simulation")
 
 
@@ -185,6 +228,56 @@ def _check_strict_kind(model: Model, opts) -> Finding:
                    "tried " + "; ".join(f"eps = {t['epsilon']} on {t['region']}" + (f" ({t['note']})" if t.get("note") else "")
                                         for t in tried)
                    + " (try a smaller region, or fix epsilon)")
+
+
+_PROPOSITION = {"pd_observer": "Proposition 8", "pi2d": "Proposition 7"}
+
+
+def _check_regional(model: Model, opts) -> Finding:
+    """pd_observer (Prop. 8) and pi2d (Prop. 7): the quadratic V of the linearization, proven on a
+    region (LAS) or on an annulus with bounded inputs (UUB)."""
+    from nlverify.theory import energy_regions as R
+    from nlverify.theory.energy import Region
+
+    kind = model.controller.structure.kind
+    prop = _PROPOSITION[kind]
+    template = ("quadratic V = x'Px of the linearization (P rational, exact LDL'); no closed-form energy + cross-term "
+                "template is derived for this loop (the observer / filter state enters through Kd and does not "
+                "cancel against the kinetic energy as the PID integrator does)")
+    evidence: dict[str, Any] = {"template": template, "property": opts["property"], "proposition": prop}
+    if opts["property"] == "GAS":
+        return Finding(None, f"GAS is not claimed for {kind}: {prop} is semiglobal (the gains depend on the initial "
+                       "conditions) and the Coriolis terms defeat a global quadratic bound", evidence,
+                       'claim property = "LAS" with a region' + (', or "UUB"' if kind == "pd_observer" else ""))
+    if opts["property"] == "UUB":
+        proof = R.prove_uub(model, opts["initial_ball"], opts["drop_compensation"], opts["max_boxes"],
+                            opts["time_budget"])
+        evidence.update({"steps": _steps(proof.steps), **proof.evidence})
+        if not proof.holds:
+            failed = [s for s in proof.steps if s.holds is not True]
+            return Finding(None, "uniform ultimate boundedness could not be proven", evidence,
+                           "; ".join(f"{s.name}: {s.detail}" for s in failed)
+                           + " (try a smaller initial_ball, larger gains, or a larger time_budget)")
+        box = proof.evidence.get("ultimate_box", "")
+        summary = (f"uniformly ultimately bounded: every trajectory from |x(0)| <= {proof.initial_radius:g} enters "
+                   f"|x| <= eta = {proof.eta:.4g} ({box}) and stays (V' < 0 on an annulus, interval arithmetic)")
+        if opts["eta_at_most"] is not None and not proof.eta <= opts["eta_at_most"]:
+            return Finding(None, f"the proven ultimate bound eta = {proof.eta:.4g} exceeds the claimed "
+                           f"{opts['eta_at_most']:g}", evidence,
+                           "the true ultimate bound may be smaller: the quadratic V is conservative")
+        return Finding(True, summary, evidence)
+    region = opts["region"] or Region("ball", (0.2,))
+    if opts["region"] is None:
+        evidence["note"] = "no region given: the default ball of radius 0.2 in x"
+    proof = R.prove_regional(model, region, opts["max_boxes"], opts["time_budget"])
+    evidence.update({"steps": _steps(proof.steps), **proof.evidence})
+    if not proof.holds:
+        failed = [s for s in proof.steps if s.holds is not True]
+        return Finding(None, "the regional certificate could not be completed", evidence,
+                       "; ".join(f"{s.name}: {s.detail}" for s in failed) + " (try a smaller region)")
+    return Finding(True, f"locally asymptotically stable ({prop}'s loop): quadratic V of the linearization, -V' > 0 "
+                   f"on {{V <= {proof.level}}} ⊆ {proof.evidence['region']} (interval arithmetic); "
+                   f"{proof.evidence['ball_inside']}", evidence)
 
 
 register(ClaimKind(

@@ -1,0 +1,778 @@
+"""Regional certificates for the article's output-feedback EL loops (issue 4, §5; seed Props. 7, 8).
+
+PD + observer (Eqs. (75)-(77), Proposition 8) and PI²D (Eqs. (68)-(73), Proposition 7) measure
+positions only; their results are semiglobal (Prop. 7) or a uniform ultimate bound (Prop. 8), and
+the proofs in the cited papers use gain bounds that are far from any practical design. No
+closed-form energy template with cross terms was derived here whose derivative is a clean
+identity for these loops (the observer error enters the plant through Kd ê', the filter state
+through Kd ϑ, and neither cancels against the kinetic energy as the PID integrator does). So the
+certificate is the quadratic V of the linearization, stated in the article's coordinates:
+
+- pd_observer: ξ = (e, e', ê, ê'), e = ỹ = Bᵀ(q − q_d), the x of Prop. 8 (w = ê' − Ld(e − ê));
+- pi2d: ξ = (q̃, q', ϑ, v − u*), the x of Prop. 7 (qc = ϑ − B_f y, u* = g(q_d)).
+
+X = X0 + Mξ with M exact and invertible, ξ' = M⁻¹F(X0 + Mξ). P solves AᵀP + PA = −I for the
+float Jacobian A at 0 and is rounded to rationals: a float only *proposes* P; P ≻ 0 is exact
+(LDLᵀ over QQ) and every decrease is proven by arb interval arithmetic (``certify.smooth``'s
+prover), never sampled.
+
+LAS on a region R (ball or box in ξ): c is the largest level with {V ≤ c} ⊆ R (exact:
+c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0}.
+
+UUB (Prop. 8 as stated: no gravity compensation, friction and load disturbance bounded): the
+nominal loop F0 (with u* and without the bounded terms) plus G(ξ)δ, G = (0, D⁻¹, 0, 0)-part,
+δ = −B u*_dropped − F(q') − T with ‖δ‖ ≤ Δ(ξ) = ‖B u*‖ + k_t + k_f1 + k_f2‖q'‖ (Eq. (74)). Then
+V' ≤ −a(ξ) + 2‖h(ξ)‖Δ(ξ), a = −2ξᵀP F0, h = Gᵀ P ξ (Cauchy–Schwarz), and the claim is proven
+when this is < 0 on the annulus {c1 ≤ V ≤ c2}: {V ≤ c2} is invariant, every trajectory from it
+enters {V ≤ c1} within (c2 − c1)/m (m the proven decay rate on the annulus) and stays there. The
+ultimate bound is η = √(c1 / λ_min(P)) and the initial ball has radius √(c2 / λ_max(P)).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+import sympy as sp
+from flint import arb, fmpq
+
+from nlverify.model.system import Model, as_sympy
+from nlverify.spec.printer import format_expr
+from nlverify.theory.balls import ArbEvaluator, Unsupported
+from nlverify.theory.bounds import _balls, _down, _up
+from nlverify.theory.energy import Region, Step, _cover
+from nlverify.theory.exact import decide_zero, routh_hurwitz
+from nlverify.theory.linearized_certificate import _positive_definite
+
+__all__ = ["REGION_KINDS", "Coordinates", "QuadraticV", "RegionalProof", "UUBProof", "article_coordinates",
+           "quadratic_v", "prove_regional", "prove_uub", "uub_system"]
+
+REGION_KINDS = ("pd_observer", "pi2d")
+
+
+class Refused(Exception):
+    """The certificate cannot be set up (the reason is the message)."""
+
+
+@dataclass(frozen=True)
+class Coordinates:
+    """X = X0 + M ξ: the loop's states X (plant then controller) in the article's coordinates ξ."""
+
+    xi: tuple[sp.Symbol, ...]
+    names: tuple[str, ...]
+    X0: tuple[sp.Expr, ...]
+    M: sp.ImmutableMatrix
+    meaning: str
+
+    def substitution(self, states) -> dict:
+        shift = sp.Matrix(self.M) * sp.Matrix(self.xi)
+        return {s: x0 + d for s, x0, d in zip(states, self.X0, shift)}
+
+
+def _num_matrix(model: Model, M) -> sp.Matrix:
+    return sp.Matrix(model.numeric(sp.Matrix(M)))
+
+
+def article_coordinates(model: Model) -> Coordinates:
+    """Prop. 8's x = (e, e', ê, ê') for pd_observer; Prop. 7's x = (q̃, q', ϑ, v − u*) for pi2d."""
+    el = model.plant.structure
+    control = model.controller.structure
+    loop = model.closed_loop
+    n, m = el.n, el.m
+    if n != m:
+        raise Refused("the article's coordinates need a fully actuated arm (m = n); this plant has "
+                      f"m = {m} < n = {n}")
+    Bt = _num_matrix(model, el.B).T
+    k = {key: _num_matrix(model, v) for key, v in control.gains.items()}
+    X0 = tuple(sp.nsimplify(model.numeric(as_sympy(v))) if model.numeric(as_sympy(v)).has(sp.Float)
+               else model.numeric(as_sympy(v)) for v in loop.equilibrium)
+    Z, I = sp.zeros(n, n), sp.eye(n)
+    qn = [s.name for s in el.q]
+    if control.kind == "pd_observer":
+        # w = ê' − Ld(Bᵀq̃ − ê): rows (q̃, q', ê, w) in terms of ξ = (e, e', ê, ê'), with q̃ = B⁻ᵀ e
+        Binv_t = Bt.inv()
+        M = sp.Matrix.vstack(sp.Matrix.hstack(Binv_t, Z, Z, Z), sp.Matrix.hstack(Z, Binv_t, Z, Z),
+                             sp.Matrix.hstack(Z, Z, I, Z), sp.Matrix.hstack(-k["ld"], Z, k["ld"], I))
+        names = ([f"e{i + 1}" for i in range(n)] + [f"de{i + 1}" for i in range(n)]
+                 + [f"e_hat{i + 1}" for i in range(n)] + [f"de_hat{i + 1}" for i in range(n)])
+        meaning = ("x = (e, e', e_hat, e_hat') of Proposition 8: e = B'(q - q_d), e_hat the estimate, "
+                   "e_hat' = w + Ld(e - e_hat)")
+    elif control.kind == "pi2d":
+        # qc − qc0 = ϑ − B_f Bᵀ q̃, v − u* = z: rows (q̃, q', v, qc) in terms of ξ = (q̃, q', ϑ, z)
+        M = sp.Matrix.vstack(sp.Matrix.hstack(I, Z, Z, Z), sp.Matrix.hstack(Z, I, Z, Z),
+                             sp.Matrix.hstack(Z, Z, Z, I), sp.Matrix.hstack(-k["b"] * Bt, Z, I, Z))
+        names = ([f"{q}_err" for q in qn] + [s.name for s in el.dq] + [f"theta{i + 1}" for i in range(n)]
+                 + [f"z{i + 1}" for i in range(n)])
+        meaning = ("x = (q - q_d, q', theta, v - u*) of Proposition 7: theta = qc + B_f y the filter output, "
+                   "u* = g(q_d)")
+    else:
+        raise Refused(f"no article coordinates for controller kind '{control.kind}'")
+    if not all(e.is_Rational for e in M):
+        raise Refused("the gains are not exact rationals after substituting parameters")
+    xi = tuple(sp.Symbol(f"xi_{nm}", real=True) for nm in names)
+    return Coordinates(xi, tuple(names), X0, sp.ImmutableMatrix(M), meaning)
+
+
+def transformed_field(model: Model, coords: Coordinates, field_: sp.Matrix | None = None) -> sp.Matrix:
+    """ξ' = M⁻¹ F(X0 + Mξ), parameters substituted (exact)."""
+    loop = model.closed_loop
+    F = sp.Matrix(model.numeric(sp.Matrix(loop.f if field_ is None else field_)))
+    if F.has(sp.Float):
+        F = F.applyfunc(lambda e: sp.nsimplify(e, rational=True))
+    sub = coords.substitution(loop.states)
+    Fx = F.xreplace(sub)
+    out = sp.Matrix(coords.M).inv() * Fx
+    extra = set().union(*(e.free_symbols for e in out)) - set(coords.xi)
+    if extra:
+        raise Refused(f"the loop has symbols other than its states after substituting parameters: "
+                      f"{sorted(map(str, extra))}")
+    return out
+
+
+# -- the quadratic V ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class QuadraticV:
+    P: sp.ImmutableMatrix
+    V: sp.Expr
+    pd: str
+    mu_min: sp.Rational
+    mu_max: sp.Rational
+    hurwitz: str
+
+
+def _rationalize(x: float) -> sp.Rational:
+    if x == 0:
+        return sp.Integer(0)
+    scale = 10 ** (8 - int(math.floor(math.log10(abs(x)))))
+    return sp.Rational(round(x * scale), scale)
+
+
+def _fq(x) -> fmpq:
+    x = sp.Rational(x)
+    return fmpq(int(x.p), int(x.q))
+
+
+def _eig_bound(P: sp.Matrix, upper: bool) -> sp.Rational:
+    """A rational mu ≥ λ_max(P) (upper) or 0 < mu ≤ λ_min(P), proven by exact LDLᵀ."""
+    from nlverify.certify.smooth import _Refused, _rational_bound
+
+    try:
+        return _rational_bound(P, upper)
+    except _Refused as exc:
+        raise Refused(str(exc)) from exc
+
+
+def hurwitz_or_refuse(A_exact: sp.Matrix) -> str:
+    hurwitz, why = routh_hurwitz(A_exact)
+    if hurwitz is False:
+        raise Refused(f"the linearization at the set-point is not Hurwitz ({why}): no quadratic V of the "
+                      "linearization can prove stability (with an eigenvalue in Re s > 0 the set-point is unstable)")
+    if hurwitz is None:
+        raise Refused(f"could not decide whether the linearization is Hurwitz ({why})")
+    return why
+
+
+def float_lyapunov(A: np.ndarray, weights) -> np.ndarray:
+    from scipy.linalg import solve_continuous_lyapunov
+
+    Pf = solve_continuous_lyapunov(A.T, -np.diag(np.asarray(weights, dtype=float)))
+    Pf = (Pf + Pf.T) / 2
+    return Pf / np.abs(Pf).max()
+
+
+def quadratic_v(A_exact: sp.Matrix, xi, weights=None, why: str | None = None) -> QuadraticV:
+    """V = ξᵀPξ with P rational, proposed by the float Lyapunov equation AᵀP + PA = −diag(weights)."""
+    why = why or hurwitz_or_refuse(A_exact)
+    A = np.array(A_exact.evalf(30), dtype=float)
+    k = A.shape[0]
+    Pf = float_lyapunov(A, weights if weights is not None else np.ones(k))
+    P = sp.Matrix(k, k, lambda i, j: _rationalize(float(Pf[min(i, j), max(i, j)])))
+    ok, pd = _positive_definite(P)
+    if not ok:
+        raise Refused(f"the rounded Lyapunov matrix is not positive definite ({pd})")
+    x = sp.Matrix(xi)
+    return QuadraticV(sp.ImmutableMatrix(P), sp.expand((x.T * P * x)[0]), pd, _eig_bound(P, False),
+                      _eig_bound(P, True), why)
+
+
+class FloatScreen:
+    """Float proxies (hints only) for choosing the Lyapunov weights: samples of V and of the
+    decrease margin a − 2‖h‖Δ over an ellipsoid {V ≤ c}."""
+
+    def __init__(self, xi, F0: sp.Matrix, G: sp.Matrix | None, delta: float, k_f2: float, dq_index, A: np.ndarray):
+        self.xi, self.k = tuple(xi), len(xi)
+        self.F = sp.lambdify(self.xi, list(F0), "numpy")
+        self.G = sp.lambdify(self.xi, G.tolist(), "numpy") if G is not None else None
+        self.delta, self.k_f2, self.dq_index, self.A = delta, k_f2, list(dq_index), A
+        self.rng = np.random.default_rng(3)
+
+    def _field(self, x):
+        cols = [x[:, i] for i in range(self.k)]
+        N = x.shape[0]
+        with np.errstate(all="ignore"):
+            F = np.array([np.broadcast_to(np.asarray(e, dtype=float), (N,)) for e in self.F(*cols)]).T
+            G = None
+            if self.G is not None:
+                G = np.array([[np.broadcast_to(np.asarray(e, dtype=float), (N,)) for e in row]
+                              for row in self.G(*cols)])  # (k, m, N)
+        return F, G
+
+    def sample(self, P: np.ndarray, c: float, N: int = 3000, kappa: bool = False, shell: bool = False):
+        L = np.linalg.cholesky(P)
+        u = self.rng.normal(size=(N, self.k))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        u *= np.sqrt(c) * (1.0 if shell else self.rng.uniform(0, 1, (N, 1)) ** (1 / self.k))
+        x = np.linalg.solve(L.T, u.T).T  # x'Px = |u|^2
+        F, G = self._field(x)
+        v = np.einsum("ni,ij,nj->n", x, P, x)
+        a = -2 * np.einsum("ni,ij,nj->n", x, P, F)
+        if kappa:
+            # the proof's bound: kappa V - 2x'P N(x) in place of -2x'P F0 (W = -(A'P + PA) >= kappa P)
+            W = -(self.A.T @ P + P @ self.A)
+            Li = np.linalg.inv(np.linalg.cholesky(P))
+            kap = float(np.linalg.eigvalsh(Li @ W @ Li.T).min())
+            a = kap * v + a - np.einsum("ni,ij,nj->n", x, W, x)
+        if G is None:
+            return v, a
+        h = np.einsum("imn,ij,nj->nm", G, P, x)
+        d = self.delta + self.k_f2 * np.linalg.norm(x[:, self.dq_index], axis=1)
+        return v, a - 2 * np.linalg.norm(h, axis=1) * d
+
+    def candidates(self, count: int = 4):
+        """Diagonal weights per block of n coordinates, from {0.01, 0.1, 1, 10, 100}."""
+        import itertools
+
+        blocks = 4
+        n = self.k // blocks
+        out = []
+        for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=blocks):
+            out.append(np.repeat(np.array(w), n))
+        return out
+
+    def best_uub(self, r0: float) -> tuple[np.ndarray | None, float]:
+        """The weights whose P gives the smallest sampled eta^2 for the initial ball r0."""
+        best, score = None, math.inf
+        for w in self.candidates():
+            try:
+                P = float_lyapunov(self.A, w)
+                ev = np.linalg.eigvalsh(P)
+                if ev.min() <= 0:
+                    continue
+                c2 = ev.max() * r0 ** 2
+                v, margin = self.sample(P, c2, 2000)
+                # the outer boundary decides invariance: sample it densely and ask for a margin
+                vb, mb = self.sample(P, c2, 2000, shell=True)
+            except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                continue
+            if not (mb > 0.05 * vb * (-(self.A.T @ P + P @ self.A)).diagonal().min() / ev.max()).all():
+                continue
+            bad = ~(margin > 0)
+            c1 = float(v[bad].max()) if bad.any() else 0.0
+            if c1 > 0.6 * c2:
+                continue
+            eta2 = 1.3 * c1 / ev.min()
+            if eta2 < score:
+                best, score = w, eta2
+        return best, score
+
+    def best_las(self, region: Region) -> tuple[np.ndarray | None, float]:
+        """The weights whose largest sublevel set inside the region has the largest volume, among
+        those with no sampled -V' <= 0 up to twice that level (a hint; the proof decides)."""
+        best, score = None, -math.inf
+        for w in self.candidates():
+            try:
+                P = float_lyapunov(self.A, w)
+                ev = np.linalg.eigvalsh(P)
+                if ev.min() <= 0:
+                    continue
+                if region.kind == "ball":
+                    c = ev.min() * region.size[0] ** 2
+                else:
+                    Pinv = np.linalg.inv(P)
+                    c = min(h * h / Pinv[i, i] for i, h in enumerate(region.size))
+                v, margin = self.sample(P, 2 * c, 1500)
+            except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                continue
+            if (~(margin > 0) & (v > 1e-9 * c)).any():
+                continue
+            # the interval Hessian of -V' in whitened coordinates is L^-1 W L^-T: keep it well
+            # conditioned, or the Weyl radius bound cannot prove it positive definite
+            Li = np.linalg.inv(np.linalg.cholesky(P))
+            wev = np.linalg.eigvalsh(Li @ (-(self.A.T @ P + P @ self.A)) @ Li.T)
+            if wev.min() <= 0 or wev.max() / wev.min() > 300:
+                continue
+            volume = 0.5 * self.k * math.log(c) - 0.5 * float(np.log(ev).sum())
+            if volume > score:
+                best, score = w, volume
+        return best, score
+
+
+def jacobian_at_zero(F: sp.Matrix, xi) -> sp.Matrix:
+    zero = {s: 0 for s in xi}
+    for i, fi in enumerate(F):
+        if decide_zero(sp.simplify(fi.xreplace(zero))) is not True:
+            raise Refused(f"component {i + 1} of the loop's field is not proven zero at the set-point")
+    return F.jacobian(xi).xreplace(zero)
+
+
+def _weights_text(w) -> str:
+    return "(" + ", ".join(f"{x:g}" for x in w) + ")" if w is not None else "(1, ..., 1)"
+
+
+# -- LAS on a region ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RegionalProof:
+    holds: bool | None
+    steps: tuple[Step, ...]
+    level: sp.Rational | None = None
+    boxes: int = 0
+    evidence: dict = field(default_factory=dict)
+
+
+def level_inside(region: Region, P: sp.Matrix, mu_min: sp.Rational) -> sp.Rational:
+    """The largest c (exact) with {ξᵀPξ ≤ c} ⊆ region: μ r² for a ball (μ ≤ λ_min P), and
+    min_i h_i² / (P⁻¹)_ii for a box (the hull of the ellipsoid has half-widths √(c (P⁻¹)_ii))."""
+    if region.kind == "ball":
+        r = sp.Rational(Fraction(region.size[0]))
+        c = mu_min * r**2
+    else:
+        Pinv = sp.Matrix(P).inv()
+        c = min(sp.Rational(Fraction(h)) ** 2 / Pinv[i, i] for i, h in enumerate(region.size))
+    # a smaller level is as good (its set is inside too): round down to 7 significant digits
+    scale = 10 ** (6 - int(math.floor(math.log10(float(c)))))
+    return sp.Rational(int(sp.floor(c * scale)), scale)
+
+
+def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds: float = 20.0) -> RegionalProof:
+    """LAS of a pd_observer / pi2d loop on ``region`` (in the article's coordinates ξ)."""
+    from nlverify.certify.smooth import _Prover
+
+    t0 = time.perf_counter()
+    steps: list[Step] = []
+    el = model.plant.structure
+    if any(sp.Matrix(el.F).has(f) for f in (sp.sign, sp.Abs, sp.Heaviside)):
+        steps.append(Step("smooth closed loop", None, "the friction F(q') is not differentiable at q' = 0 (Coulomb "
+                          "sign or |.|): the linearization, hence this quadratic V, does not apply; the UUB claim "
+                          "(property = \"UUB\") takes such friction as a bounded input via friction_bound"))
+        return RegionalProof(None, tuple(steps))
+    try:
+        coords = article_coordinates(model)
+        F = transformed_field(model, coords)
+        A = jacobian_at_zero(F, coords.xi)
+        why = hurwitz_or_refuse(A)
+        screen = FloatScreen(coords.xi, F, None, 0.0, 0.0, (), np.array(A.evalf(30), dtype=float))
+        weights, _ = screen.best_las(region)
+        Q = quadratic_v(A, coords.xi, weights, why)
+    except Refused as exc:
+        steps.append(Step("quadratic V of the linearization", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
+    xi = sp.Matrix(coords.xi)
+    steps.append(Step("set-point is an equilibrium; linearization Hurwitz", True,
+                      f"F(X0) = 0 (exact); A = dF/dx(0): {Q.hurwitz}"))
+    steps.append(Step("V = x'Px positive definite", True, f"P rational (proposed by the float Lyapunov equation "
+                      f"A'P + PA = -W, W = diag{_weights_text(weights)} chosen on float samples, rounded); {Q.pd}"))
+    c = level_inside(region, Q.P, Q.mu_min)
+    names = list(coords.names)
+    try:
+        # the proof runs in whitened coordinates u (x = T u, T'PT ~ I): same V, same level c
+        wh = whiten(coords.xi, F, None, sp.Matrix(Q.P), A, ())
+        u = sp.Matrix(wh.u)
+        minus_vdot = sp.expand(-2 * (u.T * wh.P * wh.F0)[0])
+        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, seconds)
+    except Unsupported as exc:
+        steps.append(Step("interval evaluation", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
+    ok, why = prover.prove(c)
+    evidence = {"coordinates": coords.meaning, "P": [[str(v) for v in row] for row in Q.P.tolist()],
+                "V": format_expr(Q.V), "level": str(c), "region": region.describe(names),
+                "whitening": "the interval proof runs in u with x = T u, T = " + str(wh.T.tolist()),
+                "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2)}
+    steps.append(Step("sublevel set inside the region", True,
+                      f"{{V <= {c}}} ⊆ {region.describe(names)} (exact: " +
+                      ("c = mu r^2, mu <= lambda_min(P) by exact LDL')" if region.kind == "ball"
+                       else "c = min h_i^2 / (P^-1)_ii, the ellipsoid's box hull)")))
+    steps.append(Step("-V' > 0 on the sublevel set", True if ok else None, why))
+    if not ok:
+        return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)
+    radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
+    evidence["ball_inside"] = f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"
+    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence)
+
+
+# -- UUB (Proposition 8 as stated) --------------------------------------------------------------
+@dataclass(frozen=True)
+class UUBSystem:
+    """ξ' = F0(ξ) + G(ξ) δ with ‖δ‖ ≤ Δ(ξ) = delta_const + k_f2 ‖q'‖ (the terms of Eq. (74))."""
+
+    coords: Coordinates
+    F0: sp.Matrix
+    G: sp.Matrix
+    delta_const: arb
+    k_f2: sp.Rational
+    dq_index: tuple[int, ...]
+    inputs: tuple[str, ...]
+
+
+def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
+    """The nominal loop and the bounded inputs: the uncompensated gravity −B u* (when the law is
+    analysed without u*), the friction (through ``friction_bound`` when the plant gives it;
+    otherwise its expression stays in the loop) and the load disturbance (``disturbance_bound``)."""
+    el = model.plant.structure
+    control = model.controller.structure
+    loop = model.closed_loop
+    n = el.n
+    coords = article_coordinates(model)
+    D = _num_matrix(model, el.D)
+    B = _num_matrix(model, el.B)
+    u_star = _num_matrix(model, control.u_star)
+    friction = _num_matrix(model, el.F)
+    has_friction = any(e != 0 for e in friction)
+    inputs = []
+    kf1, kf2 = sp.Integer(0), sp.Integer(0)
+    field_ = sp.Matrix(model.numeric(sp.Matrix(loop.f)))
+    Dinv = D.inv() if n == 1 else D.adjugate() / D.det()
+    if has_friction and el.friction_bound is not None:
+        # take F(q') out of the loop: it re-enters as a bounded input |F| <= k_f1 + k_f2 |q'|.
+        # The plant equation D q'' = B u - C q' - g - R q' - F, rebuilt without F
+        q, dq = sp.Matrix(el.q), sp.Matrix(el.dq)
+        tau = B * sp.Matrix(model.numeric(sp.Matrix(loop.u))) - _num_matrix(model, el.C) * dq \
+            - _num_matrix(model, el.g) - _num_matrix(model, el.R) * dq
+        _same_plant(model, field_, Dinv * (tau - friction))
+        accel = Dinv * tau
+        for i in range(n):
+            field_[n + i] = accel[i]
+        kf1, kf2 = (sp.Rational(model.numeric(v)) for v in el.friction_bound)
+        inputs.append(f"friction F(q'), |F| <= {kf1} + {kf2}|q'| (friction_bound)")
+    elif has_friction:
+        inputs.append("friction: its expression F(q') stays in the loop (no friction_bound given)")
+    comp = control.gravity_compensation
+    const = arb(0)
+    if comp and drop_compensation:
+        # the loop of the spec adds u*; the article's law does not: −B u* is a constant input
+        vec = B * u_star
+        from nlverify.theory.balls import ball_matrix
+
+        balls = ball_matrix(vec)
+        const += sum((b[0] ** 2 for b in balls), arb(0)).sqrt()
+        inputs.append("uncompensated gravity -g(q_d): the law u = -Kd e_hat' - Kp e_hat of Eqs. (75)-(77)")
+    elif not comp:
+        inputs.append("the spec's law has no gravity compensation; g(q_d) = 0 at this set-point")
+    if el.disturbance_bound is not None:
+        kt = sp.Rational(model.numeric(el.disturbance_bound))
+        const += arb(int(kt.p)) / arb(int(kt.q))
+        inputs.append(f"load disturbance T, |T| <= {kt} (disturbance_bound)")
+    const += arb(int(kf1.p)) / arb(int(kf1.q))
+    F0 = transformed_field(model, coords, field_)
+    # G: δ enters q'' through D⁻¹; in ξ, M⁻¹ (0, D⁻¹, 0, 0)
+    Gx = sp.zeros(len(coords.xi), n)
+    Gx[n:2 * n, :] = Dinv
+    G = sp.Matrix(coords.M).inv() * Gx.xreplace(coords.substitution(loop.states))
+    if control.kind == "pd_observer":
+        dq_index = tuple(range(n, 2 * n))  # e' = B'q' = q' for B = I; ‖q'‖ ≤ ‖B⁻ᵀ‖‖e'‖ otherwise
+        if sp.Matrix(B) != sp.eye(n):
+            raise Refused("UUB with friction bounds is implemented for B = I")
+    else:
+        dq_index = tuple(range(n, 2 * n))
+    return UUBSystem(coords, F0, G, const, kf2, dq_index, tuple(inputs))
+
+
+def _same_plant(model: Model, field_: sp.Matrix, accel: sp.Matrix) -> None:
+    """A guard against a mismatch between the rebuilt plant equation and the loop (a bug, not a
+    verdict): both accelerations at a few rational points must agree to 1e-9."""
+    loop = model.closed_loop
+    n = model.plant.structure.n
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        pt = {s: sp.Rational(int(rng.integers(-900, 900)), 1000) for s in loop.states}
+        for i in range(n):
+            a = complex(sp.N(field_[n + i].xreplace(pt), 20))
+            b = complex(sp.N(accel[i].xreplace(pt), 20))
+            if abs(a - b) > 1e-9 * (1 + abs(a)):
+                raise Refused("internal: the rebuilt plant equation disagrees with the loop; please report")
+
+
+def _norm_upper(values) -> arb:
+    """An exact float ≥ the Euclidean norm of every vector in the balls (a ball straddling 0
+    squares to a ball with a negative lower end, whose sqrt is nan: bound |x_i| first)."""
+    total = arb(0)
+    for v in values:
+        a = float(abs(v).upper())
+        if not math.isfinite(a):
+            return arb("inf")
+        total += arb(a) * arb(a)
+    return arb(float(total.upper())).sqrt() + arb(0, 0)
+
+
+def _arb_max(a: arb, b: arb) -> arb:
+    """A ball whose lower end is the larger of the two lower ends (both are lower bounds)."""
+    return a if a.lower() >= b.lower() else b
+
+
+def _kappa(A: sp.Matrix, P: sp.Matrix) -> arb | None:
+    """κ > 0 with W − κP ≻ 0, W = −(AᵀP + PA) (A may have transcendental constants: arb balls,
+    interval LDLᵀ); a float generalized eigenvalue proposes κ. None when no κ is proven."""
+    from nlverify.theory.balls import ball_matrix
+    from nlverify.theory.bounds import interval_positive_definite
+
+    Wb = ball_matrix(-(A.T * P + P * A))
+    Pb = ball_matrix(P)
+    k = A.rows
+    Wf = np.array([[float(x.mid()) for x in row] for row in Wb])
+    Pf = np.array([[float(x.mid()) for x in row] for row in Pb])
+    L = np.linalg.cholesky(Pf)
+    Li = np.linalg.inv(L)
+    lam = float(np.linalg.eigvalsh(Li @ ((Wf + Wf.T) / 2) @ Li.T).min())
+    for slack in (1e-3, 1e-2, 0.1):
+        kap = _rationalize(lam * (1 - slack))
+        if kap <= 0:
+            return None
+        kb = arb(int(kap.p)) / arb(int(kap.q))
+        M = [[Wb[i][j] - kb * Pb[i][j] for j in range(k)] for i in range(k)]
+        if interval_positive_definite(M):
+            return kb
+    return None
+
+
+@dataclass(frozen=True)
+class Whitened:
+    """The loop in u with ξ = T u, T rational with TᵀPT ≈ I: sublevel sets of V are then nearly
+    balls, which axis-aligned boxes cover far better than the original thin ellipsoids."""
+
+    u: tuple[sp.Symbol, ...]
+    T: sp.Matrix
+    F0: sp.Matrix
+    G: sp.Matrix
+    P: sp.Matrix
+    V: sp.Expr
+    A: sp.Matrix
+    dq: tuple[sp.Expr, ...]
+
+
+def whitening(P: sp.Matrix) -> sp.Matrix:
+    """A rational T ≈ L⁻ᵀ (P = LLᵀ in floats), lower-triangular part rounded; invertible because its
+    diagonal is non-zero (triangular)."""
+    Pf = np.array(sp.Matrix(P).evalf(30), dtype=float)
+    Tf = np.linalg.inv(np.linalg.cholesky(Pf)).T  # upper triangular
+    k = Pf.shape[0]
+    T = sp.Matrix(k, k, lambda i, j: _rationalize(float(Tf[i, j])) if j >= i else sp.Integer(0))
+    if any(T[i, i] == 0 for i in range(k)):
+        raise Refused("internal: the whitening matrix is singular")
+    return T
+
+
+def whiten(xi, F0: sp.Matrix, G: sp.Matrix | None, P: sp.Matrix, A: sp.Matrix, dq_index) -> Whitened:
+    T = whitening(P)
+    u = tuple(sp.Symbol(f"u{i + 1}", real=True) for i in range(len(xi)))
+    sub = dict(zip(xi, list(T * sp.Matrix(u))))
+    Ti = T.inv()
+    F0u = Ti * F0.xreplace(sub)
+    Gu = Ti * G.xreplace(sub) if G is not None else sp.zeros(len(xi), 1)
+    Pu = T.T * P * T
+    uu = sp.Matrix(u)
+    Vu = sp.expand((uu.T * Pu * uu)[0])
+    dq = tuple(sp.expand(e) for e in (T * uu)[list(dq_index), 0]) if dq_index else ()
+    return Whitened(u, T, F0u, Gu, Pu, Vu, Ti * A * T, dq)
+
+
+@dataclass(frozen=True)
+class UUBProof:
+    holds: bool | None
+    steps: tuple[Step, ...]
+    c1: sp.Rational | None = None
+    c2: sp.Rational | None = None
+    eta: float | None = None
+    initial_radius: float | None = None
+    decay: float | None = None
+    boxes: int = 0
+    evidence: dict = field(default_factory=dict)
+
+
+class _Annulus:
+    """−V' ≥ a(ξ) − 2‖h(ξ)‖Δ(ξ) > 0 on {c1 ≤ V ≤ c2}, box by box (arb)."""
+
+    def __init__(self, w: "Whitened", delta_const: arb, k_f2: sp.Rational, max_boxes: int, seconds: float):
+        xi = sp.Matrix(w.u)
+        self.xi = w.u
+        self.k = len(self.xi)
+        self.delta_const, self.k_f2 = delta_const, k_f2
+        P, A = w.P, w.A
+        a = sp.expand(-2 * (xi.T * P * w.F0)[0])
+        h = (w.G.T * P * xi)
+        # −2uᵀP F0 = uᵀWu − 2uᵀP N(u), W = −(AᵀP + PA), N = F0 − Au; uᵀWu ≥ κ V for all u
+        # (W − κP ≻ 0 by interval LDLᵀ), and a mean-value form on each box: both avoid the
+        # dependency problem of the quadratic part
+        self.r_ev = ArbEvaluator(sp.expand(2 * (xi.T * P * (w.F0 - A * xi))[0]), self.xi)
+        self.kappa = _kappa(A, P)
+        from nlverify.theory.balls import ball_matrix
+
+        self.W = ball_matrix(-(A.T * P + P * A))
+        self.a_ev = ArbEvaluator(a, self.xi)
+        self.h_ev = [ArbEvaluator(sp.expand(e), self.xi) for e in h]
+        self.dq_ev = [ArbEvaluator(e, self.xi) for e in w.dq]
+        self.V_ev = ArbEvaluator(w.V, self.xi)
+        self.Pinv = P.inv()
+        self.max_boxes, self.seconds = max_boxes, seconds
+        self.deadline = time.perf_counter() + seconds
+        self.timed_out = False
+        self.boxes = 0
+        # float copies, for proposing c1 only
+        self.a_f = sp.lambdify(self.xi, a, "numpy")
+        self.h_f = sp.lambdify(self.xi, list(h), "numpy")
+        self.V_f = sp.lambdify(self.xi, w.V, "numpy")
+        self.dq_f = sp.lambdify(self.xi, list(w.dq), "numpy")
+
+    def hull(self, c: sp.Rational) -> tuple[float, ...]:
+        return tuple(_up(math.sqrt(float(c * self.Pinv[i, i])) * (1 + 1e-9)) for i in range(self.k))
+
+    def _delta(self, balls) -> arb:
+        d = self.delta_const
+        if self.k_f2 != 0:
+            nrm = _norm_upper([e(balls) for e in self.dq_ev])
+            d = d + arb(int(self.k_f2.p)) / arb(int(self.k_f2.q)) * nrm
+        return d
+
+    def _quad_low(self, balls) -> arb:
+        """ξᵀWξ ≥ cᵀWc − 2 Σ|(Wc)_i| w_i on the box c ± w (mean-value form; d'Wd ≥ 0 as W ≻ 0)."""
+        c = [arb(float(balls[x].mid())) for x in self.xi]
+        w = [arb(float(balls[x].rad())) for x in self.xi]
+        Wc = [sum((self.W[i][j] * c[j] for j in range(self.k)), arb(0)) for i in range(self.k)]
+        val = sum((c[i] * Wc[i] for i in range(self.k)), arb(0))
+        return val - 2 * sum((abs(Wc[i]) * w[i] for i in range(self.k)), arb(0))
+
+    def margin(self, balls, V_low: arb) -> arb:
+        """A lower bound of −V' at the box's points with V ≥ V_low (≥ c1 on the annulus)."""
+        hh = _norm_upper([h(balls) for h in self.h_ev])
+        if self.kappa is None:
+            quad = self.a_ev(balls) + self.r_ev(balls)  # ξᵀWξ itself, by plain interval evaluation
+        else:
+            quad = _arb_max(self._quad_low(balls), self.kappa * V_low)
+        return quad - self.r_ev(balls) - 2 * hh * self._delta(balls)
+
+    def propose_c1(self, c2: sp.Rational, samples: int = 6000) -> float:
+        """The largest sampled V (inside {V <= c2}) where the float margin is <= 0: a hint for c1."""
+        rng = np.random.default_rng(1)
+        hull = np.array(self.hull(c2))
+        # points spread over the ellipsoid's volume: directions on the hull scaled radially
+        x = rng.uniform(-1, 1, (samples, self.k)) * hull
+        x *= rng.uniform(0, 1, (samples, 1)) ** (1 / self.k)
+        cols = [x[:, i] for i in range(self.k)]
+        with np.errstate(all="ignore"):
+            v = np.broadcast_to(np.asarray(self.V_f(*cols), dtype=float), (samples,))
+            h = np.array([np.broadcast_to(np.asarray(e, dtype=float), (samples,)) for e in self.h_f(*cols)])
+            dq = np.array([np.broadcast_to(np.asarray(e, dtype=float), (samples,)) for e in self.dq_f(*cols)])
+            d = float(self.delta_const.mid()) + float(self.k_f2) * np.linalg.norm(dq, axis=0)
+            a = np.broadcast_to(np.asarray(self.a_f(*cols), dtype=float), (samples,))
+            bad = (v <= float(c2)) & ~(a - 2 * np.linalg.norm(h, axis=0) * d > 0)
+        return float(v[bad].max()) if bad.any() else 0.0
+
+    def prove(self, c1: sp.Rational, c2: sp.Rational) -> tuple[bool, str, float]:
+        lo_c, hi_c = arb(_fq(c1).p) / arb(_fq(c1).q), arb(_fq(c2).p) / arb(_fq(c2).q)
+        hull = self.hull(c2)
+        tiny = 1e-4 * max(hull)
+        best = [math.inf]
+
+        def classify(box):
+            if time.perf_counter() > self.deadline:
+                self.timed_out = True
+                return "fail"
+            balls = _balls(box, self.xi)
+            Vb = self.V_ev(balls)
+            if Vb < lo_c or Vb > hi_c:
+                return "done"  # inside {V < c1} or outside {V <= c2}
+            low = arb(max(float(Vb.lower()), 0.0))
+            m = self.margin(balls, lo_c if not low > lo_c else low)
+            if m > 0:
+                best[0] = min(best[0], float(m.lower()))
+                return "done"
+            return "fail" if max(b - a for a, b in box) < tiny else "split"
+
+        ok, count = _cover(tuple((-h, h) for h in hull), classify, self.max_boxes)
+        self.boxes += count
+        if not ok:
+            why = (f"the time budget of {self.seconds:g} s ran out ({self.boxes} boxes)" if self.timed_out
+                   else f"interval bounds could not show V' < 0 on {{{c1} <= V <= {c2}}} ({count} boxes)")
+            return False, why, 0.0
+        return True, (f"V' <= -a + 2|h| Delta < 0 on {{{c1} <= V <= {c2}}}: arb lower bound of the margin "
+                      f">= {_down(best[0]):.4g} on every box meeting the annulus ({count} boxes)"), _down(best[0])
+
+
+def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_boxes: int = 20000,
+              seconds: float = 20.0) -> UUBProof:
+    """Uniform ultimate boundedness with an explicit η, for initial conditions ‖x(0)‖ ≤ initial_radius."""
+    t0 = time.perf_counter()
+    steps: list[Step] = []
+    try:
+        sys_ = uub_system(model, drop_compensation)
+        A = jacobian_at_zero(sys_.F0, sys_.coords.xi)
+        why = hurwitz_or_refuse(A)
+        screen = FloatScreen(sys_.coords.xi, sys_.F0, sys_.G, float(sys_.delta_const.mid()), float(sys_.k_f2),
+                             sys_.dq_index, np.array(A.evalf(30), dtype=float))
+        weights, _ = screen.best_uub(initial_radius)
+        if weights is None:
+            raise Refused(f"on float samples no Lyapunov weight tried gives V' < 0 near the boundary of the ball "
+                          f"|x| <= {initial_radius:g}: the bounded inputs are too large for these gains on this ball")
+        Q = quadratic_v(A, sys_.coords.xi, weights, why)
+        wh = whiten(sys_.coords.xi, sys_.F0, sys_.G, sp.Matrix(Q.P), A, sys_.dq_index)
+        ann = _Annulus(wh, sys_.delta_const, sys_.k_f2, max_boxes, seconds)
+    except Refused as exc:
+        steps.append(Step("quadratic V of the nominal linearization", None, str(exc)))
+        return UUBProof(None, tuple(steps))
+    except Unsupported as exc:
+        steps.append(Step("interval evaluation", None, str(exc)))
+        return UUBProof(None, tuple(steps))
+    names = list(sys_.coords.names)
+    steps.append(Step("V = x'Px positive definite", True,
+                      f"P from the nominal loop's linearization ({Q.hurwitz}): A'P + PA = -W, "
+                      f"W = diag{_weights_text(weights)} chosen on float samples, rounded to rationals; {Q.pd}"))
+    r0 = sp.Rational(Fraction(initial_radius))
+    c2 = Q.mu_max * r0**2  # the ball |x| <= r0 lies inside {V <= c2}
+    guess = ann.propose_c1(c2)
+    evidence = {"coordinates": sys_.coords.meaning, "bounded_inputs": list(sys_.inputs),
+                "P": [[str(v) for v in row] for row in Q.P.tolist()], "V": format_expr(Q.V)}
+    tried: list[dict] = []
+    if guess >= 0.75 * float(c2):
+        steps.append(Step("V' < 0 on an annulus", None, f"the sampled non-decrease region reaches V = {guess:.4g}, "
+                          f"near c2 = {float(c2):.4g}: the initial ball is too large (or the inputs too large) for "
+                          "these gains"))
+        return UUBProof(None, tuple(steps), evidence=evidence)
+    # the largest annulus first (most likely provable), then bisection on log c1 down to the
+    # sampled non-decrease level; the smallest proven c1 wins
+    hi, lo = _rationalize(0.75 * float(c2)), max(guess, float(c2) * 1e-4)
+    ok, why, decay = ann.prove(hi, c2)
+    tried.append({"c1": str(hi), "holds": ok, "detail": why})
+    best = (hi, why, decay) if ok else None
+    while best is not None and not ann.timed_out and float(best[0]) / lo > 1.3:
+        mid = _rationalize(math.sqrt(lo * float(best[0])))
+        good, w, d = ann.prove(mid, c2)
+        tried.append({"c1": str(mid), "holds": good, "detail": w})
+        if good:
+            best = (mid, w, d)
+        else:
+            lo = float(mid)
+    evidence["tried"] = tried
+    evidence["boxes"] = ann.boxes
+    evidence["time_s"] = round(time.perf_counter() - t0, 2)
+    if best is None:
+        steps.append(Step("V' < 0 on an annulus", None, why))
+        return UUBProof(None, tuple(steps), boxes=ann.boxes, evidence=evidence)
+    c1, why, decay = best
+    steps.append(Step("V' < 0 on the annulus {c1 <= V <= c2}", True, why))
+    eta = _up(float((arb(_fq(c1).p) / arb(_fq(c1).q) / (arb(_fq(Q.mu_min).p) / arb(_fq(Q.mu_min).q))).sqrt().upper()))
+    steps.append(Step("ultimate bound", True,
+                      f"{{V <= {c1}}} ⊆ {{|x| <= {eta:.6g}}} (lambda_min(P) >= {Q.mu_min}, exact LDL'); "
+                      f"|x(0)| <= {float(r0):g} gives V(x(0)) <= {c2} (lambda_max(P) <= {Q.mu_max}); "
+                      f"{{V <= {c2}}} is invariant and {{V <= {c1}}} is reached within "
+                      f"t1 <= (c2 - c1)/{decay:.4g} = {float(c2 - c1) / decay:.4g} s and never left"))
+    Pinv = sp.Matrix(Q.P).inv()
+    comp = []
+    for i, nm in enumerate(names):
+        v = arb(_fq(c1 * Pinv[i, i]).p) / arb(_fq(c1 * Pinv[i, i]).q)
+        comp.append(f"|{nm}| <= {_up(float(v.sqrt().upper())):.4g}")
+    evidence["ultimate_box"] = ", ".join(comp)
+    evidence.update({"c1": str(c1), "c2": str(c2), "eta": eta, "initial_radius": float(r0),
+                     "t1_bound": float(c2 - c1) / decay, "decay_rate": decay,
+                     "annulus": f"{{{c1} <= V <= {c2}}}"})
+    return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), decay, ann.boxes, evidence)
