@@ -222,3 +222,27 @@ def test_uub_bound_is_consistent_with_simulation():
         assert V.max() <= c2 * (1 + 1e-6)  # {V <= c2} is invariant
         assert V[-1] <= c1  # and the trajectory has entered {V <= c1}
         assert np.linalg.norm(sol.y[:, -1]) <= ev["eta"]
+
+
+def test_two_link_loop_is_refused_quickly_with_the_reason():
+    # the 8-state Pelican loop: the symbolic set-up is measured too large; inconclusive, not a hang
+    spec = load_spec(ROOT / "specs" / "pelican-pd-observer.toml")
+    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), seconds=5)
+    assert proof.holds is None
+    assert any("operations" in s.detail for s in proof.steps if s.holds is None)
+
+
+def test_declared_friction_bound_is_checked():
+    F = sp.Matrix([sp.Symbol("dq") * sp.Rational(3, 10) + sp.Rational(1, 5) * sp.sign(sp.Symbol("dq"))])
+    dq = (sp.Symbol("dq"),)
+    assert R.friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(3, 10))[0]
+    ok, why = R.friction_bound_holds(F, dq, sp.Rational(1, 10), sp.Rational(3, 10))
+    assert not ok and "k_f1 >= 0.2" in why
+    assert not R.friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(1, 10))[0]
+
+
+def test_understated_friction_bound_never_passes(tmp_path):
+    plant = 'friction = ["5*dq"]\nfriction_bound = [0, 0.1]'
+    spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'property = "UUB"\ninitial_ball = 0.2', plant)
+    f = _finding(spec)
+    assert f.holds is None and "friction_bound is not verified" in f.reason

@@ -379,9 +379,13 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
     try:
         # the proof runs in whitened coordinates u (x = T u, T'PT ~ I): same V, same level c
         wh = whiten(coords.xi, F, None, sp.Matrix(Q.P), A, ())
+        size_guard(wh)
         u = sp.Matrix(wh.u)
         minus_vdot = sp.expand(-2 * (u.T * wh.P * wh.F0)[0])
         prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, seconds)
+    except Refused as exc:
+        steps.append(Step("interval proof set-up", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
     except Unsupported as exc:
         steps.append(Step("interval evaluation", None, str(exc)))
         return RegionalProof(None, tuple(steps))
@@ -435,6 +439,9 @@ def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
     field_ = sp.Matrix(model.numeric(sp.Matrix(loop.f)))
     Dinv = D.inv() if n == 1 else D.adjugate() / D.det()
     if has_friction and el.friction_bound is not None:
+        checked, why = friction_bound_holds(friction, el.dq, *(sp.Rational(model.numeric(v)) for v in el.friction_bound))
+        if not checked:
+            raise Refused(f"the declared friction_bound is not verified for F(q') = {format_expr(friction.T)}: {why}")
         # take F(q') out of the loop: it re-enters as a bounded input |F| <= k_f1 + k_f2 |q'|.
         # The plant equation D q'' = B u - C q' - g - R q' - F, rebuilt without F
         q, dq = sp.Matrix(el.q), sp.Matrix(el.dq)
@@ -477,6 +484,40 @@ def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
     else:
         dq_index = tuple(range(n, 2 * n))
     return UUBSystem(coords, F0, G, const, kf2, dq_index, tuple(inputs))
+
+
+def friction_bound_holds(F: sp.Matrix, dq, k_f1: sp.Rational, k_f2: sp.Rational) -> tuple[bool, str]:
+    """‖F(q')‖ ≤ k_f1 + k_f2‖q'‖ for all q' (Eq. (74)), for friction made of c·q'_j (viscous) and
+    c·sign(q'_j), c·tanh(a q'_j), c·atan(a q'_j) (bounded) terms: ‖F‖ ≤ ‖b‖ + ‖L‖_F ‖q'‖ with L the
+    viscous matrix and b_i the sum of the bounded terms' sup (exact comparisons of squares)."""
+    n = len(dq)
+    L = sp.zeros(F.rows, n)
+    b = [sp.Integer(0)] * F.rows
+    index = {s: j for j, s in enumerate(dq)}
+    for i, f in enumerate(F):
+        for term in sp.Add.make_args(sp.expand(f)):
+            if term == 0:
+                continue
+            c, rest = term.as_coeff_Mul()
+            if not c.is_Rational:
+                return False, f"a coefficient of F_{i + 1} is not rational"
+            if rest in index:
+                L[i, index[rest]] += c
+            elif rest.func in (sp.sign, sp.tanh) and rest.args[0].free_symbols <= set(dq):
+                b[i] += abs(c)
+            elif rest.func is sp.atan and rest.args[0].free_symbols <= set(dq):
+                b[i] += abs(c) * sp.pi / 2
+            else:
+                return False, (f"the term {format_expr(term)} of F_{i + 1} is not of a recognized form "
+                               "(c q', c sign(q'), c tanh(a q'), c atan(a q'))")
+    b_norm2 = sum((x**2 for x in b), sp.Integer(0))
+    L_norm2 = sum((x**2 for x in L), sp.Integer(0))
+    ok1 = bool(sp.Integer(0) <= k_f1) and (b_norm2 <= k_f1**2) == sp.true
+    ok2 = bool(sp.Integer(0) <= k_f2) and (L_norm2 <= k_f2**2) == sp.true
+    if ok1 and ok2:
+        return True, "the bounded terms give at most k_f1 and the viscous matrix's Frobenius norm is at most k_f2"
+    return False, (f"the friction needs k_f1 >= {float(sp.sqrt(b_norm2)):.4g} and k_f2 >= {float(sp.sqrt(L_norm2)):.4g}"
+                   f" (declared {k_f1}, {k_f2})")
 
 
 def _same_plant(model: Model, field_: sp.Matrix, accel: sp.Matrix) -> None:
@@ -575,6 +616,21 @@ def whiten(xi, F0: sp.Matrix, G: sp.Matrix | None, P: sp.Matrix, A: sp.Matrix, d
     Vu = sp.expand((uu.T * Pu * uu)[0])
     dq = tuple(sp.expand(e) for e in (T * uu)[list(dq_index), 0]) if dq_index else ()
     return Whitened(u, T, F0u, Gu, Pu, Vu, Ti * A * T, dq)
+
+
+# Measured: a one-link loop's whitened field has about 80 operations and proves in seconds; the
+# two-link Pelican's has about 3900, its expanded -V' 1.5 million characters (9 s), and the
+# symbolic Hessian of it did not finish in 150 s. Refuse early rather than hang.
+MAX_FIELD_OPS = 1500
+
+
+def size_guard(wh: Whitened) -> None:
+    ops = int(sp.count_ops(wh.F0)) + int(sp.count_ops(wh.G))
+    if ops > MAX_FIELD_OPS:
+        raise Refused(f"the loop's field in whitened coordinates has {ops} operations (limit {MAX_FIELD_OPS}): "
+                      f"expanding -V' and its symbolic Hessian for this {len(wh.u)}-state loop exceeds any "
+                      "practical budget (measured on the two-link Pelican: the Hessian did not finish in 150 s); "
+                      "a one-link version of the design is supported")
 
 
 @dataclass(frozen=True)
@@ -682,7 +738,7 @@ class _Annulus:
             Vb = self.V_ev(balls)
             if Vb < lo_c or Vb > hi_c:
                 return "done"  # inside {V < c1} or outside {V <= c2}
-            low = arb(max(float(Vb.lower()), 0.0))
+            low = arb(max(_down(float(Vb.lower())), 0.0))
             m = self.margin(balls, lo_c if not low > lo_c else low)
             if m > 0:
                 best[0] = min(best[0], float(m.lower()))
@@ -716,6 +772,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
                           f"|x| <= {initial_radius:g}: the bounded inputs are too large for these gains on this ball")
         Q = quadratic_v(A, sys_.coords.xi, weights, why)
         wh = whiten(sys_.coords.xi, sys_.F0, sys_.G, sp.Matrix(Q.P), A, sys_.dq_index)
+        size_guard(wh)
         ann = _Annulus(wh, sys_.delta_const, sys_.k_f2, max_boxes, seconds)
     except Refused as exc:
         steps.append(Step("quadratic V of the nominal linearization", None, str(exc)))
