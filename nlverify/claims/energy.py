@@ -3,7 +3,11 @@
 The template comes with the controller kind (``theory.energy``): the total energy plus the shaped
 potential for pd_gravity and dirty_derivative (GAS by an exact V' identity, a sound convexity
 bound and LaSalle), Kelly's strict function with an ε cross term for pid (LAS on a stated region,
-by interval arithmetic; GAS never passes, Prop. 5 being semiglobal).
+by interval arithmetic; GAS never passes, Prop. 5 being semiglobal), and for the position-feedback
+loops pd_observer (Prop. 8) and pi2d (Prop. 7) the quadratic V of the linearization in the
+article's coordinates (``theory.energy_regions``): LAS on a region, or for Prop. 8 a uniform
+ultimate bound η with the friction, the load disturbance and the uncompensated gravity as bounded
+inputs (``property = "UUB"``, ``initial_ball``, ``gravity_compensation``, ``eta_at_most``).
 
 Options: ``property`` = "GAS" | "LAS" (default GAS for energy templates, LAS for pid),
 ``epsilon`` (pid: a fixed ε instead of the search), ``region = { ball = r }`` or
@@ -35,7 +39,7 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl):
         raise reader.error("energy_lyapunov needs one of the article's EL controller kinds", "kind",
-                           suggestion="Use controller kind pd_gravity, dirty_derivative or pid.")
+                           suggestion="Use controller kind pd_gravity, dirty_derivative, pid, pid_saturated, pd_observer or pi2d.")
     from nlverify.theory.energy_regions import REGION_KINDS
 
     kind = control.kind
@@ -283,7 +287,8 @@ def _check_regional(model: Model, opts) -> Finding:
 register(ClaimKind(
     name="energy_lyapunov",
     description="energy-based Lyapunov certificate for an EL loop: energy + shaped potential (pd_gravity, "
-                "dirty_derivative: GAS) or Kelly's strict function with an eps cross term (pid: LAS on a region)",
+                "dirty_derivative: GAS), Kelly's strict function with an eps cross term (pid: LAS on a region), "
+                "or the linearization's quadratic V (pd_observer, pi2d: LAS on a region; pd_observer: UUB with eta)",
     check=check_energy,
     read_options=read_energy_options,
     plants=("euler_lagrange",),

@@ -786,6 +786,8 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
                       f"W = diag{_weights_text(weights)} chosen on float samples, rounded to rationals; {Q.pd}"))
     r0 = sp.Rational(Fraction(initial_radius))
     c2 = Q.mu_max * r0**2  # the ball |x| <= r0 lies inside {V <= c2}
+    scale = 10 ** (6 - int(math.floor(math.log10(float(c2)))))
+    c2 = sp.Rational(int(sp.ceiling(c2 * scale)), scale)  # rounded up: the ball stays inside
     guess = ann.propose_c1(c2)
     evidence = {"coordinates": sys_.coords.meaning, "bounded_inputs": list(sys_.inputs),
                 "P": [[str(v) for v in row] for row in Q.P.tolist()], "V": format_expr(Q.V)}
