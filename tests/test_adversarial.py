@@ -193,3 +193,21 @@ def test_feedback_linearizable_cli_answers_within_seconds() -> None:
     except subprocess.TimeoutExpired:
         pytest.fail("nlverify check did not answer within 15 s on a 4-state spec")
     assert done.returncode == 1  # the claim (expect = true) does not pass
+
+
+def test_taylor_evaluator_never_drops_a_variable_exponent() -> None:
+    """d(2**x)/dx = 2**x log 2 != 0. The forward-mode compiler skipped every unary node whose base
+    has no derivative, so a power with a constant base and a variable exponent got gradient 0 and
+    Hessian 0 (an unsound mean-value / Taylor bound). It must refuse instead (the spec parser
+    forbids such exponents today; sympy can still build them, e.g. from exp(x*log(2)))."""
+    import sympy as sp
+    from flint import arb
+
+    from nlverify.theory.balls import TaylorArbEvaluator, Unsupported
+
+    x = sp.Symbol("x", real=True)
+    with pytest.raises(Unsupported):
+        TaylorArbEvaluator(sp.Integer(2) ** x, [x]).at([arb(1)])
+    # a constant power of a variable base is unaffected: d(x**(3/2)) = 3/2 at 1
+    value, grad, _ = TaylorArbEvaluator(x ** sp.Rational(3, 2), [x]).at([arb(1)])
+    assert grad[0].contains(arb(3) / 2)

@@ -268,8 +268,10 @@ class Program:
                                           self._add(self._mul(Da[i], Db[j]), self._mul(Da[j], Db[i])))
                         for i, j in pairs}
             else:
-                if all(x is None for x in Da):
+                if all(x is None for x in Da) and (tag != "pow" or all(x is None for x in Db)):
                     continue  # a function of a constant-valued... input: no derivative
+                # (a power c**x depends on x through its exponent: skipping it made d(2**x)/dx = 0;
+                # _partials refuses a variable exponent instead)
                 g1, g2 = self._partials(tag, u, a, b, extra, order)
                 D[u] = [self._mul(g1, x) for x in Da]
                 H[u] = {(i, j): self._add(self._mul(g1, Ha[(i, j)]), self._mul(g2, self._mul(Da[i], Da[j])))
