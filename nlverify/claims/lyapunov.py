@@ -113,7 +113,12 @@ def _read_region(reader: TableReader, n: int):
                 raise reader.error("expected [low, high]", "box", i)
             lo, hi = (reader._number(v, "box", i, j) for j, v in enumerate(row))
             if not lo < 0 < hi:
-                raise reader.error(f"[{lo}, {hi}] must contain the equilibrium strictly inside", "box", i)
+                # the box is in error coordinates e = x - x0: [0.3, 1.7] about x0 = 1 read as
+                # "does not contain the equilibrium" before this said so
+                raise reader.error(f"[{lo}, {hi}] must contain the equilibrium strictly inside: a box is in "
+                                   "error coordinates e = x - x0, so low < 0 < high", "box", i,
+                                   suggestion="Subtract the equilibrium: e.g. [0.3, 1.7] about x0 = 1 is "
+                                              "[-0.7, 0.7].")
             box.append((Fraction(int(lo.p), int(lo.q)), Fraction(int(hi.p), int(hi.q))))
         region = Region(box=tuple(box))
     else:
