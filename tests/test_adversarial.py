@@ -195,6 +195,51 @@ def test_feedback_linearizable_cli_answers_within_seconds() -> None:
     assert done.returncode == 1  # the claim (expect = true) does not pass
 
 
+# --- red team 2: the features of the shell / recast / symmetry / tracking / interval merges
+CASES_2 = [
+    # LAS on a shell (free quartic V): regions that reach the limit cycle, shifted equilibrium
+    ("las_shell_vdp_too_big.toml", "ball-2.1", NOT_PASS),
+    ("las_shell_vdp_too_big.toml", "box-thin", NOT_PASS),
+    ("las_shell_vdp_too_big.toml", "ball-1.1", PASS),
+    ("las_shell_shifted_equilibrium.toml", "ball-2.1", NOT_PASS),
+    ("las_shell_shifted_equilibrium.toml", "ball-1.1", PASS),
+    ("las_shell_shifted_equilibrium.toml", "box-ok", PASS),
+    # rational right-hand sides: an equilibrium on the claimed ball's boundary, a sign-changing pole
+    ("las_rational_boundary.toml", "ball-1", NOT_PASS),
+    ("las_rational_boundary.toml", "ball-1.0000001", NOT_PASS),
+    ("las_rational_boundary.toml", "quad-ball-1", NOT_PASS),
+    ("las_rational_boundary.toml", "ball-0.9", PASS),
+    ("las_rational_pole.toml", "gas", NOT_PASS),
+    ("las_rational_pole.toml", "gas4", NOT_PASS),
+    ("las_rational_pole.toml", "las-ball-2", NOT_PASS),
+    ("las_rational_pole.toml", "las-sos-ball-2", NOT_PASS),
+    ("las_rational_pole.toml", "las-ball-half", PASS),
+    # the smooth interval path: a transcendental equilibrium just inside the claimed ball / box
+    ("las_exp_ln2_boundary.toml", "ball-just-above-ln2", NOT_PASS),
+    ("las_exp_ln2_boundary.toml", "box-just-above-ln2", NOT_PASS),
+    ("las_exp_ln2_boundary.toml", "ball-0.6", PASS),
+    # sin/cos recast: sin(2 theta), and the Pythagorean identity written out
+    ("trig_double_angle.toml", "gas2", FAIL),
+    ("trig_double_angle.toml", "gas4", FAIL),
+    ("trig_pythagoras_written_out.toml", "gas2", FAIL),
+    ("trig_pythagoras_written_out.toml", "gas4", FAIL),
+    # tracking: every autonomous engine refuses a time-varying loop
+    ("tracking_autonomous_refusals.toml", "les", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "lyap-gas", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "lyap-las-region", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "energy", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "gain", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "hurwitz", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "tracking", PASS),
+]
+
+
+@pytest.mark.parametrize(("spec", "claim", "allowed"), CASES_2, ids=[f"{s[:-5]}:{c}" for s, c, _ in CASES_2])
+def test_adversarial_verdict_2(spec: str, claim: str, allowed: tuple[str, ...]) -> None:
+    status, summary = verdict(spec, claim)
+    assert status in allowed, f"{spec} {claim}: {status} ({summary})"
+
+
 def test_taylor_evaluator_never_drops_a_variable_exponent() -> None:
     """d(2**x)/dx = 2**x log 2 != 0. The forward-mode compiler skipped every unary node whose base
     has no derivative, so a power with a constant base and a variable exponent got gradient 0 and
