@@ -214,6 +214,14 @@ CASES_2 = [
     ("las_rational_pole.toml", "las-ball-2", NOT_PASS),
     ("las_rational_pole.toml", "las-sos-ball-2", NOT_PASS),
     ("las_rational_pole.toml", "las-ball-half", PASS),
+    # denominators: >= 0 but vanishing (a pole), negative everywhere (time must not be reversed)
+    ("rational_double_pole.toml", "gas", NOT_PASS),
+    ("rational_double_pole.toml", "gasq", NOT_PASS),
+    ("rational_double_pole.toml", "las", NOT_PASS),
+    ("rational_negative_denominator.toml", "gas", PASS),
+    ("rational_negative_denominator.toml", "not-gas", FAIL),
+    ("rational_negative_denominator_unstable.toml", "gas", FAIL),
+    ("rational_negative_denominator_unstable.toml", "not-gas", PASS),
     # the smooth interval path: a transcendental equilibrium just inside the claimed ball / box
     ("las_exp_ln2_boundary.toml", "ball-just-above-ln2", NOT_PASS),
     ("las_exp_ln2_boundary.toml", "box-just-above-ln2", NOT_PASS),
@@ -223,6 +231,11 @@ CASES_2 = [
     ("trig_double_angle.toml", "gas4", FAIL),
     ("trig_pythagoras_written_out.toml", "gas2", FAIL),
     ("trig_pythagoras_written_out.toml", "gas4", FAIL),
+    # sin/cos disproof by a second equilibrium: k 1e-8 on either side of the tangency of k t = -sin t
+    ("trig_tangent_unique_equilibrium.toml", "not-gas", NOT_PASS),
+    ("trig_tangent_extra_equilibria.toml", "gas", FAIL),
+    ("trig_tangent_extra_equilibria.toml", "gas-energy", FAIL),
+    ("trig_tangent_extra_equilibria.toml", "not-gas", PASS),
     # tracking: every autonomous engine refuses a time-varying loop
     ("tracking_autonomous_refusals.toml", "les", NOT_PASS),
     ("tracking_autonomous_refusals.toml", "lyap-gas", NOT_PASS),
@@ -256,3 +269,4 @@ def test_taylor_evaluator_never_drops_a_variable_exponent() -> None:
     # a constant power of a variable base is unaffected: d(x**(3/2)) = 3/2 at 1
     value, grad, _ = TaylorArbEvaluator(x ** sp.Rational(3, 2), [x]).at([arb(1)])
     assert grad[0].contains(arb(3) / 2)
+
