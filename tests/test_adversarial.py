@@ -270,3 +270,22 @@ def test_taylor_evaluator_never_drops_a_variable_exponent() -> None:
     value, grad, _ = TaylorArbEvaluator(x ** sp.Rational(3, 2), [x]).at([arb(1)])
     assert grad[0].contains(arb(3) / 2)
 
+
+def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
+    """gamma* uses mu >= lambda_max(K'K) and mu <= lambda_min(Kp). The exact test was run on mu
+    shifted by 1e-12, which proves only lambda_max < mu + 1e-12: with a float eigenvalue that is
+    off by more than its slack, a mu below lambda_max came back. Here lambda = 1 + 1/(2 10^12)
+    exactly and the float proposal is forced to 1 - 1e-9 (so mu = 1): the bound must not be 1."""
+    import numpy as np
+    import sympy as sp
+
+    from nlverify.theory import gain_conditions as gc
+
+    lam = sp.Integer(1) + sp.Rational(1, 2 * 10**12)
+    M = sp.Matrix([[lam]])
+    monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([1.0 - 1e-9]))
+    upper = gc._rational_eig_bound(M, upper=True)
+    assert upper is None or upper > lam
+    monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
+    lower = gc._rational_eig_bound(sp.Matrix([[1]]) * 1, upper=False)
+    assert lower is None or lower < 1

@@ -409,8 +409,8 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
 
 
 def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
-    """A rational μ ≤ λ_min(M) (μ ≥ λ_max(M) when ``upper``) of a symmetric rational M, proven by
-    exact LDLᵀ of ±(M − μ I) shifted by a tiny ε; the float eigenvalue only proposes μ."""
+    """A rational μ < λ_min(M) (μ > λ_max(M) when ``upper``) of a symmetric rational M, proven by
+    exact LDLᵀ of ±(M − μ I) ≻ 0; the float eigenvalue only proposes μ."""
     A = np.array(M.evalf(), dtype=float)
     ev = np.linalg.eigvalsh((A + A.T) / 2)
     lam = float(ev.max() if upper else ev.min())
@@ -418,8 +418,10 @@ def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
     for slack in (1e-9, 1e-6, 1e-3):
         guess = lam + slack * max(1.0, abs(lam)) if upper else lam - slack * max(1.0, abs(lam))
         mu = sp.Rational(Fraction(guess).limit_denominator(10**9))
-        tiny = sp.Rational(1, 10**12)
-        test = (mu + tiny) * sp.eye(n) - M if upper else M - (mu - tiny) * sp.eye(n)
+        # the returned μ itself is tested: shifting it by 1e-12 first (as this did) proved only
+        # λ_max < μ + 1e-12, so a float eigenvalue off by more than the slack could return a μ
+        # just below λ_max (‖K‖² or λ_min(Kp) on the wrong side in γ*)
+        test = mu * sp.eye(n) - M if upper else M - mu * sp.eye(n)
         if exact_positive_definite(test):
             return mu
     return None
