@@ -244,6 +244,7 @@ CASES_2 = [
     ("tracking_autonomous_refusals.toml", "gain", NOT_PASS),
     ("tracking_autonomous_refusals.toml", "hurwitz", NOT_PASS),
     ("tracking_autonomous_refusals.toml", "tracking", PASS),
+    ("tracking_singular_inertia.toml", "tracking", NOT_PASS),
     # tracking rates at a double eigenvalue -2 (Jordan block): every alpha < 2, never alpha >= 2
     ("tracking_rate_boundary.toml", "rate-2", FAIL),
     ("tracking_rate_boundary.toml", "rate-just-above", FAIL),
