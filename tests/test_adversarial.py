@@ -246,10 +246,15 @@ CASES_2 = [
     ("tracking_autonomous_refusals.toml", "tracking", PASS),
     ("tracking_singular_inertia.toml", "tracking", NOT_PASS),
     # tracking rates at a double eigenvalue -2 (Jordan block): every alpha < 2, never alpha >= 2
-    ("tracking_rate_boundary.toml", "rate-2", FAIL),
+    ("tracking_rate_boundary.toml", "rate-2", NOT_PASS),
     ("tracking_rate_boundary.toml", "rate-just-above", FAIL),
     ("tracking_rate_boundary.toml", "rate-1.999", PASS),
     ("tracking_rate_boundary.toml", "rate-just-below", PASS),
+    # distinct roots -2, -3: the bound holds AT rate 2, so its negation must not pass
+    ("tracking_rate_semisimple.toml", "not-rate-2", NOT_PASS),
+    ("tracking_rate_semisimple.toml", "rate-2", ("pass", "inconclusive")),
+    ("tracking_rate_semisimple.toml", "rate-2.001", FAIL),
+    ("tracking_rate_semisimple.toml", "not-rate-2.001", PASS),
 ]
 
 

@@ -101,9 +101,11 @@ def test_tracking_error_proves_the_textbook_error_dynamics(tmp_path):
     assert sp.Rational(result.evidence["decay_rate"]) < 4
 
 
-@pytest.mark.parametrize("rate, status", [(3.9, Status.PASS), (4, Status.FAIL), (5, Status.FAIL)])
+@pytest.mark.parametrize("rate, status", [(3.9, Status.PASS), (4, Status.INCONCLUSIVE), (5, Status.FAIL)])
 def test_claimed_rate_is_strict(tmp_path, rate, status):
-    # s^2 + 20 s + 64 = (s + 4)(s + 16): every rate below 4 holds, 4 itself does not (Re = -4)
+    # s^2 + 20 s + 64 = (s + 4)(s + 16): every rate below 4 holds, and 4 itself too (the roots are
+    # distinct, so |E(t)| <= M exp(-4 t) |E(0)|): "fail" at 4 let expect = false pass a false claim.
+    # At the abscissa the claim is left undecided (red team 2); above it, it fails.
     result = _result(_spec(tmp_path, _claim("tracking_error", rate=rate), kp="[64]", kd="[20]"))
     assert result.status is status, result.summary
 

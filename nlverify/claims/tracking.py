@@ -126,8 +126,28 @@ def check_tracking_error(model: Model, claim: Claim) -> Finding:
             return Finding(None, f"could not decide whether the error decays at rate {format_expr(claimed)}",
                            evidence, how)
         if not ok:
+            # A + rate I not Hurwitz leaves an eigenvalue with Re = -rate possible, and for a
+            # semisimple one (distinct roots -2, -3 at rate 2) the bound |E| <= M exp(-rate t) |E(0)|
+            # HOLDS: "fail" there made `expect = false` pass a false claim. Fail only when some
+            # eigenvalue is proven beyond the rate: A + (rate - delta) I not Hurwitz, delta > 0.
+            beyond = None
+            for k in (3, 6, 9, 12, 18, 24, 30, 40):
+                delta = claimed / sp.Integer(10) ** k
+                worse, worse_how = routh_hurwitz(A + (claimed - delta) * sp.eye(A.rows))
+                if worse is False:
+                    beyond = (delta, worse_how)
+                    break
+            if beyond is None:
+                return Finding(None, f"the rate {format_expr(claimed)} is at the spectral abscissa (A + "
+                               f"{format_expr(claimed)} I is not Hurwitz, A + (rate - delta) I is for small delta)",
+                               evidence, "the bound holds at the abscissa only if the eigenvalues there are "
+                               "semisimple (a double root gives t exp(-rate t)); not decided: claim a smaller rate")
+            evidence["claimed_rate_beyond"] = (f"A + ({format_expr(claimed)} - {format_expr(beyond[0])}) I: "
+                                               f"{beyond[1]}")
             return Finding(False, f"the error dynamics are Hurwitz, but not at rate {format_expr(claimed)}: "
-                           f"A + {format_expr(claimed)} I is not Hurwitz ({how})", evidence)
+                           f"A + {format_expr(claimed)} I is not Hurwitz ({how}), and some eigenvalue has "
+                           f"Re > -{format_expr(claimed)} (A + (rate - {format_expr(beyond[0])}) I is not Hurwitz)",
+                           evidence)
         alpha = claimed
     rate_text = (f", ‖E(t)‖ <= M exp(-{format_expr(alpha)} t) ‖E(0)‖" if alpha is not None else "")
     target = "q_d(t)" if loop.time_varying else "the set-point"
