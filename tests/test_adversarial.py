@@ -204,6 +204,9 @@ CASES_2 = [
     ("las_shell_shifted_equilibrium.toml", "ball-2.1", NOT_PASS),
     ("las_shell_shifted_equilibrium.toml", "ball-1.1", PASS),
     ("las_shell_shifted_equilibrium.toml", "box-ok", PASS),
+    # a certificate that does not verify is no disproof: expect = false must not pass on a GAS loop
+    ("lyap_quartic_v-edited_expect_false.toml", "not-gas", NOT_PASS),
+    ("lyap_quartic_v-edited_expect_false.toml", "not-gas-sha-forged", NOT_PASS),
     # rational right-hand sides: an equilibrium on the claimed ball's boundary, a sign-changing pole
     ("las_rational_boundary.toml", "ball-1", NOT_PASS),
     ("las_rational_boundary.toml", "ball-1.0000001", NOT_PASS),

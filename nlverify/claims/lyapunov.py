@@ -267,7 +267,15 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
         return prepared
     path = claim.options.get("certificate")
     if path is not None and path.exists():
-        return _check_stored(model, claim, prepared, path)
+        stored = _check_stored(model, claim, prepared, path)
+        if stored.holds is False and claim.expect is False:
+            # a stale or edited certificate is reported as "fail" for a claim that the property
+            # holds, but it is no evidence that the property fails: with expect = false it made
+            # a GAS loop (x2' = -x1^3 - x2, V edited) pass "not GAS"
+            return Finding(None, stored.summary, stored.evidence,
+                           "a stored certificate that does not verify says nothing about whether the property "
+                           "fails; remove the certificate key to search for a disproof")
+        return stored
     outcome = _search(prepared)
     if outcome.found is None:
         return _failure(model, prepared, outcome)
