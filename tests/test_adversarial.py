@@ -207,6 +207,11 @@ CASES_2 = [
     # a certificate that does not verify is no disproof: expect = false must not pass on a GAS loop
     ("lyap_quartic_v-edited_expect_false.toml", "not-gas", NOT_PASS),
     ("lyap_quartic_v-edited_expect_false.toml", "not-gas-sha-forged", NOT_PASS),
+    # g = Phi theta: an identity sympy cannot simplify is no disproof; a real mismatch fails
+    ("gain_adaptive_regressor_identity.toml", "not-gains", NOT_PASS),
+    ("gain_adaptive_regressor_identity.toml", "gains", ("pass", "inconclusive")),
+    ("gain_adaptive_regressor_wrong.toml", "gains", FAIL),
+    ("gain_adaptive_regressor_wrong.toml", "not-gains", PASS),
     # rational right-hand sides: an equilibrium on the claimed ball's boundary, a sign-changing pole
     ("las_rational_boundary.toml", "ball-1", NOT_PASS),
     ("las_rational_boundary.toml", "ball-1.0000001", NOT_PASS),

@@ -400,12 +400,31 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
                   _pd_condition("gamma > 0", k["gamma"])]
         Phi, theta = sp.Matrix(control.regressor), sp.Matrix(control.theta)
         residual = sp.simplify(model.numeric(Phi * theta - sp.Matrix(el.g)))
-        conds.append(Condition("g(q) = Phi(q) theta", residual == sp.zeros(el.n, 1),
-                               "the regressor reproduces the gravity vector (symbolic)" if residual == sp.zeros(el.n, 1)
-                               else f"Phi theta - g = {format_matrix(residual)}", role="hypothesis"))
+        conds.append(_regressor_condition(residual, el))
         conds.append(_tomei_gamma(model, control, el, k, bounds_for(("d_m", "d_M", "k_c"))))
         return GainReport("Tomei's adaptive PD, Eqs. (60)-(61)", "globally convergent position error", tuple(conds))
     raise ValueError(f"no gain conditions for controller kind {kind!r}")
+
+
+def _regressor_condition(residual: sp.Matrix, el: ELData) -> Condition:
+    """g(q) = Phi(q) theta: holds when the residual simplifies to 0; fails only at a rational
+    witness q where a residual entry is proven non-zero. A residual sympy cannot simplify
+    ((cos(pi/7) - cos(2 pi/7) + cos(3 pi/7) - 1/2) sin q, identically 0) was "fails", and
+    gain_conditions with expect = false passed on conditions that hold."""
+    from nlverify.theory.exact import decide_zero
+
+    name = "g(q) = Phi(q) theta"
+    if residual == sp.zeros(el.n, 1):
+        return Condition(name, True, "the regressor reproduces the gravity vector (symbolic)", role="hypothesis")
+    text = f"Phi theta - g = {format_matrix(residual)}"
+    for k in range(1, 6):
+        point = {q: sp.Rational(k * (i + 2), 7 * (i + 1)) for i, q in enumerate(el.q)}
+        for entry in residual:
+            if decide_zero(entry.xreplace(point)) is False:
+                where = ", ".join(f"{q} = {v}" for q, v in point.items())
+                return Condition(name, False, f"{text}, non-zero at {where} (exact)", role="hypothesis")
+    return Condition(name, None, f"{text}: not simplified to 0, and no rational point shows it non-zero",
+                     role="hypothesis")
 
 
 def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
