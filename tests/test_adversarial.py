@@ -193,3 +193,118 @@ def test_feedback_linearizable_cli_answers_within_seconds() -> None:
     except subprocess.TimeoutExpired:
         pytest.fail("nlverify check did not answer within 15 s on a 4-state spec")
     assert done.returncode == 1  # the claim (expect = true) does not pass
+
+
+# --- red team 2: the features of the shell / recast / symmetry / tracking / interval merges
+CASES_2 = [
+    # LAS on a shell (free quartic V): regions that reach the limit cycle, shifted equilibrium
+    ("las_shell_vdp_too_big.toml", "ball-2.1", NOT_PASS),
+    ("las_shell_vdp_too_big.toml", "box-thin", NOT_PASS),
+    ("las_shell_vdp_too_big.toml", "ball-1.1", PASS),
+    ("las_shell_shifted_equilibrium.toml", "ball-2.1", NOT_PASS),
+    ("las_shell_shifted_equilibrium.toml", "ball-1.1", PASS),
+    ("las_shell_shifted_equilibrium.toml", "box-ok", PASS),
+    # a certificate that does not verify is no disproof: expect = false must not pass on a GAS loop
+    ("lyap_quartic_v-edited_expect_false.toml", "not-gas", NOT_PASS),
+    ("lyap_quartic_v-edited_expect_false.toml", "not-gas-sha-forged", NOT_PASS),
+    # g = Phi theta: an identity sympy cannot simplify is no disproof; a real mismatch fails
+    ("gain_adaptive_regressor_identity.toml", "not-gains", NOT_PASS),
+    ("gain_adaptive_regressor_identity.toml", "gains", ("pass", "inconclusive")),
+    ("gain_adaptive_regressor_wrong.toml", "gains", FAIL),
+    ("gain_adaptive_regressor_wrong.toml", "not-gains", PASS),
+    # rational right-hand sides: an equilibrium on the claimed ball's boundary, a sign-changing pole
+    ("las_rational_boundary.toml", "ball-1", NOT_PASS),
+    ("las_rational_boundary.toml", "ball-1.0000001", NOT_PASS),
+    ("las_rational_boundary.toml", "quad-ball-1", NOT_PASS),
+    ("las_rational_boundary.toml", "ball-0.9", PASS),
+    ("las_rational_pole.toml", "gas", NOT_PASS),
+    ("las_rational_pole.toml", "gas4", NOT_PASS),
+    ("las_rational_pole.toml", "las-ball-2", NOT_PASS),
+    ("las_rational_pole.toml", "las-sos-ball-2", NOT_PASS),
+    ("las_rational_pole.toml", "las-ball-half", PASS),
+    # denominators: >= 0 but vanishing (a pole), negative everywhere (time must not be reversed)
+    ("rational_double_pole.toml", "gas", NOT_PASS),
+    ("rational_double_pole.toml", "gasq", NOT_PASS),
+    ("rational_double_pole.toml", "las", NOT_PASS),
+    ("rational_negative_denominator.toml", "gas", PASS),
+    ("rational_negative_denominator.toml", "not-gas", FAIL),
+    ("rational_negative_denominator_unstable.toml", "gas", FAIL),
+    ("rational_negative_denominator_unstable.toml", "not-gas", PASS),
+    # the smooth interval path: a transcendental equilibrium just inside the claimed ball / box
+    ("las_exp_ln2_boundary.toml", "ball-just-above-ln2", NOT_PASS),
+    ("las_exp_ln2_boundary.toml", "box-just-above-ln2", NOT_PASS),
+    ("las_exp_ln2_boundary.toml", "ball-0.6", PASS),
+    # sin/cos recast: sin(2 theta), and the Pythagorean identity written out
+    ("trig_double_angle.toml", "gas2", FAIL),
+    ("trig_double_angle.toml", "gas4", FAIL),
+    ("trig_pythagoras_written_out.toml", "gas2", FAIL),
+    ("trig_pythagoras_written_out.toml", "gas4", FAIL),
+    # sin/cos disproof by a second equilibrium: k 1e-8 on either side of the tangency of k t = -sin t
+    ("trig_tangent_unique_equilibrium.toml", "not-gas", NOT_PASS),
+    ("trig_tangent_extra_equilibria.toml", "gas", FAIL),
+    ("trig_tangent_extra_equilibria.toml", "gas-energy", FAIL),
+    ("trig_tangent_extra_equilibria.toml", "not-gas", PASS),
+    # tracking: every autonomous engine refuses a time-varying loop
+    ("tracking_autonomous_refusals.toml", "les", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "lyap-gas", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "lyap-las-region", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "energy", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "gain", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "hurwitz", NOT_PASS),
+    ("tracking_autonomous_refusals.toml", "tracking", PASS),
+    ("tracking_singular_inertia.toml", "tracking", NOT_PASS),
+    # tracking rates at a double eigenvalue -2 (Jordan block): every alpha < 2, never alpha >= 2
+    ("tracking_rate_boundary.toml", "rate-2", NOT_PASS),
+    ("tracking_rate_boundary.toml", "rate-just-above", FAIL),
+    ("tracking_rate_boundary.toml", "rate-1.999", PASS),
+    ("tracking_rate_boundary.toml", "rate-just-below", PASS),
+    # distinct roots -2, -3: the bound holds AT rate 2, so its negation must not pass
+    ("tracking_rate_semisimple.toml", "not-rate-2", NOT_PASS),
+    ("tracking_rate_semisimple.toml", "rate-2", ("pass", "inconclusive")),
+    ("tracking_rate_semisimple.toml", "rate-2.001", FAIL),
+    ("tracking_rate_semisimple.toml", "not-rate-2.001", PASS),
+]
+
+
+@pytest.mark.parametrize(("spec", "claim", "allowed"), CASES_2, ids=[f"{s[:-5]}:{c}" for s, c, _ in CASES_2])
+def test_adversarial_verdict_2(spec: str, claim: str, allowed: tuple[str, ...]) -> None:
+    status, summary = verdict(spec, claim)
+    assert status in allowed, f"{spec} {claim}: {status} ({summary})"
+
+
+def test_taylor_evaluator_never_drops_a_variable_exponent() -> None:
+    """d(2**x)/dx = 2**x log 2 != 0. The forward-mode compiler skipped every unary node whose base
+    has no derivative, so a power with a constant base and a variable exponent got gradient 0 and
+    Hessian 0 (an unsound mean-value / Taylor bound). It must refuse instead (the spec parser
+    forbids such exponents today; sympy can still build them, e.g. from exp(x*log(2)))."""
+    import sympy as sp
+    from flint import arb
+
+    from nlverify.theory.balls import TaylorArbEvaluator, Unsupported
+
+    x = sp.Symbol("x", real=True)
+    with pytest.raises(Unsupported):
+        TaylorArbEvaluator(sp.Integer(2) ** x, [x]).at([arb(1)])
+    # a constant power of a variable base is unaffected: d(x**(3/2)) = 3/2 at 1
+    value, grad, _ = TaylorArbEvaluator(x ** sp.Rational(3, 2), [x]).at([arb(1)])
+    assert grad[0].contains(arb(3) / 2)
+
+
+def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
+    """gamma* uses mu >= lambda_max(K'K) and mu <= lambda_min(Kp). The exact test was run on mu
+    shifted by 1e-12, which proves only lambda_max < mu + 1e-12: with a float eigenvalue that is
+    off by more than its slack, a mu below lambda_max came back. Here lambda = 1 + 1/(2 10^12)
+    exactly and the float proposal is forced to 1 - 1e-9 (so mu = 1): the bound must not be 1."""
+    import numpy as np
+    import sympy as sp
+
+    from nlverify.theory import gain_conditions as gc
+
+    lam = sp.Integer(1) + sp.Rational(1, 2 * 10**12)
+    M = sp.Matrix([[lam]])
+    monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([1.0 - 1e-9]))
+    upper = gc._rational_eig_bound(M, upper=True)
+    assert upper is None or upper > lam
+    monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
+    lower = gc._rational_eig_bound(sp.Matrix([[1]]) * 1, upper=False)
+    assert lower is None or lower < 1

@@ -113,7 +113,12 @@ def _read_region(reader: TableReader, n: int):
                 raise reader.error("expected [low, high]", "box", i)
             lo, hi = (reader._number(v, "box", i, j) for j, v in enumerate(row))
             if not lo < 0 < hi:
-                raise reader.error(f"[{lo}, {hi}] must contain the equilibrium strictly inside", "box", i)
+                # the box is in error coordinates e = x - x0: [0.3, 1.7] about x0 = 1 read as
+                # "does not contain the equilibrium" before this said so
+                raise reader.error(f"[{lo}, {hi}] must contain the equilibrium strictly inside: a box is in "
+                                   "error coordinates e = x - x0, so low < 0 < high", "box", i,
+                                   suggestion="Subtract the equilibrium: e.g. [0.3, 1.7] about x0 = 1 is "
+                                              "[-0.7, 0.7].")
             box.append((Fraction(int(lo.p), int(lo.q)), Fraction(int(hi.p), int(hi.q))))
         region = Region(box=tuple(box))
     else:
@@ -262,7 +267,15 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
         return prepared
     path = claim.options.get("certificate")
     if path is not None and path.exists():
-        return _check_stored(model, claim, prepared, path)
+        stored = _check_stored(model, claim, prepared, path)
+        if stored.holds is False and claim.expect is False:
+            # a stale or edited certificate is reported as "fail" for a claim that the property
+            # holds, but it is no evidence that the property fails: with expect = false it made
+            # a GAS loop (x2' = -x1^3 - x2, V edited) pass "not GAS"
+            return Finding(None, stored.summary, stored.evidence,
+                           "a stored certificate that does not verify says nothing about whether the property "
+                           "fails; remove the certificate key to search for a disproof")
+        return stored
     outcome = _search(prepared)
     if outcome.found is None:
         return _failure(model, prepared, outcome)

@@ -400,17 +400,36 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
                   _pd_condition("gamma > 0", k["gamma"])]
         Phi, theta = sp.Matrix(control.regressor), sp.Matrix(control.theta)
         residual = sp.simplify(model.numeric(Phi * theta - sp.Matrix(el.g)))
-        conds.append(Condition("g(q) = Phi(q) theta", residual == sp.zeros(el.n, 1),
-                               "the regressor reproduces the gravity vector (symbolic)" if residual == sp.zeros(el.n, 1)
-                               else f"Phi theta - g = {format_matrix(residual)}", role="hypothesis"))
+        conds.append(_regressor_condition(residual, el))
         conds.append(_tomei_gamma(model, control, el, k, bounds_for(("d_m", "d_M", "k_c"))))
         return GainReport("Tomei's adaptive PD, Eqs. (60)-(61)", "globally convergent position error", tuple(conds))
     raise ValueError(f"no gain conditions for controller kind {kind!r}")
 
 
+def _regressor_condition(residual: sp.Matrix, el: ELData) -> Condition:
+    """g(q) = Phi(q) theta: holds when the residual simplifies to 0; fails only at a rational
+    witness q where a residual entry is proven non-zero. A residual sympy cannot simplify
+    ((cos(pi/7) - cos(2 pi/7) + cos(3 pi/7) - 1/2) sin q, identically 0) was "fails", and
+    gain_conditions with expect = false passed on conditions that hold."""
+    from nlverify.theory.exact import decide_zero
+
+    name = "g(q) = Phi(q) theta"
+    if residual == sp.zeros(el.n, 1):
+        return Condition(name, True, "the regressor reproduces the gravity vector (symbolic)", role="hypothesis")
+    text = f"Phi theta - g = {format_matrix(residual)}"
+    for k in range(1, 6):
+        point = {q: sp.Rational(k * (i + 2), 7 * (i + 1)) for i, q in enumerate(el.q)}
+        for entry in residual:
+            if decide_zero(entry.xreplace(point)) is False:
+                where = ", ".join(f"{q} = {v}" for q, v in point.items())
+                return Condition(name, False, f"{text}, non-zero at {where} (exact)", role="hypothesis")
+    return Condition(name, None, f"{text}: not simplified to 0, and no rational point shows it non-zero",
+                     role="hypothesis")
+
+
 def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
-    """A rational μ ≤ λ_min(M) (μ ≥ λ_max(M) when ``upper``) of a symmetric rational M, proven by
-    exact LDLᵀ of ±(M − μ I) shifted by a tiny ε; the float eigenvalue only proposes μ."""
+    """A rational μ < λ_min(M) (μ > λ_max(M) when ``upper``) of a symmetric rational M, proven by
+    exact LDLᵀ of ±(M − μ I) ≻ 0; the float eigenvalue only proposes μ."""
     A = np.array(M.evalf(), dtype=float)
     ev = np.linalg.eigvalsh((A + A.T) / 2)
     lam = float(ev.max() if upper else ev.min())
@@ -418,8 +437,10 @@ def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
     for slack in (1e-9, 1e-6, 1e-3):
         guess = lam + slack * max(1.0, abs(lam)) if upper else lam - slack * max(1.0, abs(lam))
         mu = sp.Rational(Fraction(guess).limit_denominator(10**9))
-        tiny = sp.Rational(1, 10**12)
-        test = (mu + tiny) * sp.eye(n) - M if upper else M - (mu - tiny) * sp.eye(n)
+        # the returned μ itself is tested: shifting it by 1e-12 first (as this did) proved only
+        # λ_max < μ + 1e-12, so a float eigenvalue off by more than the slack could return a μ
+        # just below λ_max (‖K‖² or λ_min(Kp) on the wrong side in γ*)
+        test = mu * sp.eye(n) - M if upper else M - mu * sp.eye(n)
         if exact_positive_definite(test):
             return mu
     return None
