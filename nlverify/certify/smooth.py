@@ -278,7 +278,7 @@ class _Prover:
             tiny = 1e-3 * max(reg.size)
             ok, count = _cover(reg.root(self.k), lambda b: "fail" if self._late() else "done" if self._hess_pd(b)
                                else ("fail" if max(hi - lo for lo, hi in b) < tiny else "split"),
-                               min(self.max_boxes // 8, 50 * self.k))
+                               self.max_boxes // 8)
             self.boxes += count
             if ok:
                 self.convex.append(reg)
