@@ -193,8 +193,9 @@ def test_singular_integral_gain_is_inconclusive_not_an_error(tmp_path):
 
 
 def test_no_template_kinds_are_inconclusive(tmp_path):
-    # pd_observer and pi2d have their regional certificates now (tests/test_energy_output_feedback.py)
-    ctrl = 'kind = "pid_normalized"\nkp = [30]\nkd = [4]\nki = [10]\neps = 0.5\nq_d = [0]'
+    # pd_observer, pi2d (tests/test_energy_output_feedback.py) and pid_normalized
+    # (tests/test_normalized_pid.py) have regional certificates now; computed torque has none
+    ctrl = 'kind = "computed_torque"\nkp = [30]\nkd = [4]\nq_d = [0]'
     f = _finding(_spec(tmp_path, ctrl))
     assert f.holds is None and "no energy template" in f.summary
 

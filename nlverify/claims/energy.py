@@ -44,9 +44,9 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     from nlverify.theory.energy_regions import REGION_KINDS
 
     kind = control.kind
-    regional = kind in REGION_KINDS
+    regional = kind in REGION_KINDS or kind == "pid_normalized"
     default = "LAS" if kind in STRICT_KINDS or regional else "GAS"
-    prop = reader.string("property", default, choices=["GAS", "LAS", "UUB"] if regional else ["GAS", "LAS"])
+    prop = reader.string("property", default, choices=["GAS", "LAS", "UUB"] if kind in REGION_KINDS else ["GAS", "LAS"])
     eps = reader.number("epsilon", None, positive=True)
     if eps is not None and kind not in STRICT_KINDS:
         raise reader.error(f"the {kind} certificate has no epsilon cross term" + (
@@ -129,7 +129,7 @@ def check_energy(model: Model, claim: Claim) -> Finding:
             return _check_strict_kind(model, opts)
         from nlverify.theory.energy_regions import REGION_KINDS
 
-        if kind in REGION_KINDS:
+        if kind in REGION_KINDS or kind == "pid_normalized":
             return _check_regional(model, opts)
     except (ZeroDivisionError, sp.matrices.exceptions.NonInvertibleMatrixError) as exc:
         return Finding(None, "the template cannot be built for these gains", {"controller": kind},
@@ -137,7 +137,7 @@ def check_energy(model: Model, claim: Claim) -> Finding:
                        "be invertible")
     return Finding(None, f"no energy template for controller kind '{kind}' yet", {"controller": kind},
                    "energy_lyapunov covers pd_gravity and dirty_derivative (GAS), pid (LAS on a region), "
-                   "pd_observer (LAS, UUB) and pi2d (LAS); "
+                   "pd_observer (LAS, UUB), pi2d and pid_normalized (LAS); "
                    "use local_exponential_stability, a lyapunov claim with an explicit V, or simulation")
 
 
@@ -237,7 +237,8 @@ def _check_strict_kind(model: Model, opts) -> Finding:
                    + " (try a smaller region, or fix epsilon)")
 
 
-_PROPOSITION = {"pd_observer": "Proposition 8", "pi2d": "Proposition 7"}
+_PROPOSITION = {"pd_observer": "Proposition 8", "pi2d": "Proposition 7",
+               "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65)"}
 
 
 def _check_regional(model: Model, opts) -> Finding:
@@ -252,6 +253,10 @@ def _check_regional(model: Model, opts) -> Finding:
                 "template is derived for this loop (the observer / filter state enters through Kd and does not "
                 "cancel against the kinetic energy as the PID integrator does)")
     evidence: dict[str, Any] = {"template": template, "property": opts["property"], "proposition": prop}
+    if opts["property"] == "GAS" and kind == "pid_normalized":
+        return Finding(None, "GAS of Kelly's normalized PID is not certified (its global proof needs a Lyapunov "
+                       "function with the normalized cross term, which is not C^2 at 0)", evidence,
+                       'claim property = "LAS" with a region')
     if opts["property"] == "GAS":
         return Finding(None, f"GAS is not claimed for {kind}: {prop} is semiglobal (the gains depend on the initial "
                        "conditions) and the Coriolis terms defeat a global quadratic bound", evidence,
@@ -276,13 +281,21 @@ def _check_regional(model: Model, opts) -> Finding:
     region = opts["region"] or Region("ball", (0.2,))
     if opts["region"] is None:
         evidence["note"] = "no region given: the default ball of radius 0.2 in x"
-    proof = R.prove_regional(model, region, opts["max_boxes"], opts["time_budget"])
+    if kind == "pid_normalized":
+        from nlverify.theory.normalized_pid import prove_normalized_pid
+
+        evidence["template"] = ("quadratic V = e'Pe of the linearization; the normalization y~/(1 + |y~|) is not C^2 "
+                                "at 0, so -V' is bounded below by a smooth g (its remainder is at most "
+                                "|eps Ki| |y~|^2) and g > 0 is proven (see theory/normalized_pid.py)")
+        proof = prove_normalized_pid(model, region, opts["max_boxes"], opts["time_budget"])
+    else:
+        proof = R.prove_regional(model, region, opts["max_boxes"], opts["time_budget"])
     evidence.update({"steps": _steps(proof.steps), **proof.evidence})
     if not proof.holds:
         failed = [s for s in proof.steps if s.holds is not True]
         return Finding(None, "the regional certificate could not be completed", evidence,
                        "; ".join(f"{s.name}: {s.detail}" for s in failed) + " (try a smaller region)")
-    return Finding(True, f"locally asymptotically stable ({prop}'s loop): quadratic V of the linearization, -V' > 0 "
+    return Finding(True, f"locally asymptotically stable (the loop of {prop}): quadratic V of the linearization, -V' > 0 "
                    f"on {{V <= {proof.level}}} ⊆ {proof.evidence['region']} (interval arithmetic); "
                    f"{proof.evidence['ball_inside']}", evidence)
 
@@ -291,7 +304,7 @@ register(ClaimKind(
     name="energy_lyapunov",
     description="energy-based Lyapunov certificate for an EL loop: energy + shaped potential (pd_gravity, "
                 "dirty_derivative: GAS), Kelly's strict function with an eps cross term (pid: LAS on a region), "
-                "or the linearization's quadratic V (pd_observer, pi2d: LAS on a region; pd_observer: UUB with eta)",
+                "or the linearization's quadratic V (pd_observer, pi2d, pid_normalized: LAS on a region; pd_observer: UUB with eta)",
     check=check_energy,
     read_options=read_energy_options,
     plants=("euler_lagrange",),
