@@ -165,7 +165,8 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
         for j in range(A.cols):
             b = balls[i][j]
             if not b.is_finite() or b.rad() > 10.0 ** (-digits - 4):
-                raise _Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} is not finite at the equilibrium")
+                raise _Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} could not be evaluated to "
+                               f"1e-{digits + 4} at the equilibrium (not finite, or too ill-conditioned)")
             out[i, j] = sp.Rational(Fraction(b.mid().str(digits + 8, radius=False)).limit_denominator(10 ** digits))
     return out
 
