@@ -372,9 +372,18 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
         for key in ("kd", "a", "b"):
             conds.append(_pd_condition(f"{key} diagonal > 0", k[key], diagonal=True))
         conds.append(_propagation_condition(model, control, el))
-        if not control.gravity_compensation and any(sp.simplify(e) != 0 for e in model.numeric(control.u_star)):
-            conds.append(Condition("energy shaping at q_d", False, "without gravity compensation the shaped "
-                                   "potential's minimum is not at q_d", role="hypothesis"))
+        if not control.gravity_compensation:
+            # "not zero" must be proven (a certified magnitude), never read off simplify(): a false
+            # here fails the claim, and expect = false would turn that into a pass
+            from nlverify.theory.exact import decide_zero
+
+            zeros = [decide_zero(model.numeric(e)) for e in control.u_star]
+            if any(z is False for z in zeros):
+                conds.append(Condition("energy shaping at q_d", False, "without gravity compensation the shaped "
+                                       "potential's minimum is not at q_d", role="hypothesis"))
+            elif any(z is None for z in zeros):
+                conds.append(Condition("energy shaping at q_d", None, "could not decide whether g(q_d) vanishes "
+                                       "(without gravity compensation it must)", role="hypothesis"))
         conds.append(_shaping_condition(model, control, el))
         if el.fully_actuated:
             c = _kg_condition(k, bounds_for(("k_g",)))
