@@ -224,12 +224,18 @@ def test_uub_bound_is_consistent_with_simulation():
         assert np.linalg.norm(sol.y[:, -1]) <= ev["eta"]
 
 
-def test_two_link_loop_is_refused_quickly_with_the_reason():
-    # the 8-state Pelican loop: the symbolic set-up is measured too large; inconclusive, not a hang
+def test_two_link_observer_loop_is_certified_and_the_size_guard_still_refuses(monkeypatch):
+    # the 8-state Pelican loop: -V' in product form through the compiled evaluator (forward-mode
+    # Hessian, no symbolic expansion) proves ball 0.1 in seconds; the size guard stays for larger loops
     spec = load_spec(ROOT / "specs" / "pelican-pd-observer.toml")
-    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), seconds=5)
-    assert proof.holds is None
-    assert any("operations" in s.detail for s in proof.steps if s.holds is None)
+    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), seconds=20)
+    assert proof.holds is True, [s.detail for s in proof.steps]
+    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]]), dtype=float)
+    assert float(proof.level) <= np.linalg.eigvalsh(P).min() * 0.01 * (1 + 1e-12)
+    monkeypatch.setattr(R, "MAX_FIELD_OPS", 100)
+    refused = R.prove_regional(spec.model, Region("ball", (0.1,)), seconds=5)
+    assert refused.holds is None
+    assert any("operations" in s.detail for s in refused.steps if s.holds is None)
 
 
 def test_declared_friction_bound_is_checked():

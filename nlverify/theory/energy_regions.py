@@ -381,7 +381,7 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
         wh = whiten(coords.xi, F, None, sp.Matrix(Q.P), A, ())
         size_guard(wh)
         u = sp.Matrix(wh.u)
-        minus_vdot = sp.expand(-2 * (u.T * wh.P * wh.F0)[0])
+        minus_vdot = -2 * (u.T * (wh.P * wh.F0))[0]  # product form: compiled as is, no expansion
         prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, seconds)
     except Refused as exc:
         steps.append(Step("interval proof set-up", None, str(exc)))
@@ -618,19 +618,19 @@ def whiten(xi, F0: sp.Matrix, G: sp.Matrix | None, P: sp.Matrix, A: sp.Matrix, d
     return Whitened(u, T, F0u, Gu, Pu, Vu, Ti * A * T, dq)
 
 
-# Measured: a one-link loop's whitened field has about 80 operations and proves in seconds; the
-# two-link Pelican's has about 3900, its expanded -V' 1.5 million characters (9 s), and the
-# symbolic Hessian of it did not finish in 150 s. Refuse early rather than hang.
-MAX_FIELD_OPS = 1500
+# Measured: a one-link loop's whitened field has about 80 operations, the two-link Pelican's about
+# 3900; with -V' in product form through the compiled evaluator (forward-mode Hessian, nothing
+# expanded symbolically) the Pelican observer loop proves ball 0.1 in about 3 s. The guard only
+# stops loops whose set-up alone would take minutes.
+MAX_FIELD_OPS = 20000
 
 
 def size_guard(wh: Whitened) -> None:
     ops = int(sp.count_ops(wh.F0)) + int(sp.count_ops(wh.G))
     if ops > MAX_FIELD_OPS:
         raise Refused(f"the loop's field in whitened coordinates has {ops} operations (limit {MAX_FIELD_OPS}): "
-                      f"expanding -V' and its symbolic Hessian for this {len(wh.u)}-state loop exceeds any "
-                      "practical budget (measured on the two-link Pelican: the Hessian did not finish in 150 s); "
-                      "a one-link version of the design is supported")
+                      f"compiling -V' with its Hessian for this {len(wh.u)}-state loop is beyond the claim's "
+                      "budget; a smaller version of the design is supported")
 
 
 @dataclass(frozen=True)
