@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nlverify.model.system import TIME, ClosedLoop, symbol
+from nlverify.model.system import TIME, ClosedLoop, as_sympy, symbol
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 
 __all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols", "first_singular"]
@@ -132,7 +132,7 @@ def error_dynamics(loop: ClosedLoop, numeric, errors: tuple[sp.Symbol, ...]) -> 
 
     ``numeric`` substitutes the exact parameter values (``Model.numeric``).
     """
-    X_d = sp.Matrix([numeric(sp.sympify(e)) for e in loop.equilibrium])
+    X_d = sp.Matrix([numeric(as_sympy(e)) for e in loop.equilibrium])
     shift = {s: x + e for s, x, e in zip(loop.states, X_d, errors)}
     F = sp.Matrix(numeric(loop.f)).xreplace(shift)
     G = F - X_d.diff(TIME)
