@@ -73,6 +73,14 @@ def prove_normalized_pid(model: Model, region: Region, max_boxes: int = 20000, s
         steps.append(Step("normalization confined to the integrator", None,
                           "the loop and its smooth part differ outside the integrator rows"))
         return RegionalProof(None, tuple(steps))
+    # ... and there they differ by exactly R = eps Ki y~ |y~| / (1 + |y~|) (proven, not assumed)
+    y = sp.Matrix(num(el.B)).T * sp.Matrix(e[:el.n])
+    norm = sp.sqrt(sum((c**2 for c in y), sp.Integer(0)))
+    R = sp.Matrix(num(control.gains["eps"][0, 0] * control.gains["ki"])) * y * norm / (1 + norm)
+    if any(sp.simplify(F[rows_q + i] - Fs[rows_q + i] - R[i]) != 0 for i in range(n_v)):
+        steps.append(Step("the normalization's remainder", None,
+                          "could not prove that the loop minus its smooth part is eps Ki y~ |y~| / (1 + |y~|)"))
+        return RegionalProof(None, tuple(steps))
     try:
         A = jacobian_at_zero(Fs, e)
         Q = quadratic_v(A, e)
