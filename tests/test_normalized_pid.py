@@ -64,7 +64,9 @@ def test_unstable_integral_gain_never_passes(tmp_path):
     assert g.holds is False
 
 
-def test_gas_is_not_claimed(tmp_path):
-    text = open(SPEC).read().replace('property = "LAS"\nregion = { ball = 0.1 }', 'property = "GAS"')
+def test_gas_is_not_claimed_above_eps_star(tmp_path):
+    # GAS comes from Kelly's function (tests/test_global_pid.py), for eps below eps* ~ 3.25 here
+    text = (open(SPEC).read().replace('property = "LAS"\nregion = { ball = 0.1 }', 'property = "GAS"')
+            .replace("eps = 1", "eps = 4"))
     _, f = _claim(None, "regional", text, tmp_path)
-    assert f.holds is None and "not certified" in f.summary
+    assert f.holds is None and "not proven" in f.summary

@@ -8,6 +8,8 @@ loops pd_observer (Prop. 8) and pi2d (Prop. 7) the quadratic V of the linearizat
 article's coordinates (``theory.energy_regions``): LAS on a region, or for Prop. 8 a uniform
 ultimate bound η with the friction, the load disturbance and the uncompensated gravity as bounded
 inputs (``property = "UUB"``, ``initial_ball``, ``gravity_compensation``, ``eta_at_most``).
+Kelly's normalized PID also takes ``property = "GAS"``: his Lyapunov function with the normalized
+cross term δ hᵀD q', h = q̃/(1 + ‖q̃‖), with δ chosen and proven exactly (``theory.global_pid``).
 
 Options: ``property`` = "GAS" | "LAS" (default GAS for energy templates, LAS for pid),
 ``epsilon`` (pid: a fixed ε instead of the search), ``region = { ball = r }`` or
@@ -254,9 +256,7 @@ def _check_regional(model: Model, opts) -> Finding:
                 "cancel against the kinetic energy as the PID integrator does)")
     evidence: dict[str, Any] = {"template": template, "property": opts["property"], "proposition": prop}
     if opts["property"] == "GAS" and kind == "pid_normalized":
-        return Finding(None, "GAS of Kelly's normalized PID is not certified (its global proof needs a Lyapunov "
-                       "function with the normalized cross term, which is not C^2 at 0)", evidence,
-                       'claim property = "LAS" with a region')
+        return _check_normalized_gas(model)
     if opts["property"] == "GAS":
         return Finding(None, f"GAS is not claimed for {kind}: {prop} is semiglobal (the gains depend on the initial "
                        "conditions) and the Coriolis terms defeat a global quadratic bound", evidence,
@@ -300,11 +300,36 @@ def _check_regional(model: Model, opts) -> Finding:
                    f"{proof.evidence['ball_inside']}", evidence)
 
 
+def _check_normalized_gas(model: Model) -> Finding:
+    """Kelly's normalized PID, GAS: the explicit Lyapunov function of theory.global_pid."""
+    from nlverify.claims.euler_lagrange import cached_bounds
+    from nlverify.theory.global_pid import BOUND_NAMES, prove_normalized_gas
+
+    bounds = cached_bounds(model, BOUND_NAMES)
+    proof = prove_normalized_gas(model, bounds)
+    evidence: dict[str, Any] = {
+        "template": "Kelly's Lyapunov function: energy + shaped potential + delta h'D q' + (1/2t) zeta'Ki^-1 zeta, "
+                    "h = q~/(1 + |q~|), zeta = v - t Ki q~ - g(q_d), t = eps/delta",
+        "property": "GAS", "proposition": _PROPOSITION["pid_normalized"], "steps": _steps(proof.steps),
+        "bounds": {b: bounds[b].as_evidence() for b in BOUND_NAMES}, **proof.evidence}
+    if proof.holds:
+        return Finding(True, f"globally asymptotically stable: with t = {proof.evidence['t']} (delta = "
+                       f"{proof.evidence['delta']}) the conditions on mu, alpha and the cross term hold exactly with "
+                       "the sound d_m, d_M, k_c, k_g; the V' identity is proven on the loop; V radially unbounded, "
+                       "V' <= -W(q~, q') and LaSalle", evidence)
+    failed = [s for s in proof.steps if s.holds is not True]
+    return Finding(None, "GAS of the normalized PID is not proven by Kelly's Lyapunov function: " + failed[0].name,
+                   evidence, "; ".join(f"{s.name}: {s.detail}" for s in failed)
+                   + " (a smaller eps, a larger Kd, or Kp further above k_g widens the conditions; "
+                   "LAS on a region may still be claimed)")
+
+
 register(ClaimKind(
     name="energy_lyapunov",
     description="energy-based Lyapunov certificate for an EL loop: energy + shaped potential (pd_gravity, "
                 "dirty_derivative: GAS), Kelly's strict function with an eps cross term (pid: LAS on a region), "
-                "or the linearization's quadratic V (pd_observer, pi2d, pid_normalized: LAS on a region; pd_observer: UUB with eta)",
+                "or the linearization's quadratic V (pd_observer, pi2d, pid_normalized: LAS on a region; pd_observer: UUB with eta); "
+                "pid_normalized: GAS by Kelly's normalized cross term",
     check=check_energy,
     read_options=read_energy_options,
     plants=("euler_lagrange",),
