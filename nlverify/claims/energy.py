@@ -8,8 +8,11 @@ loops pd_observer (Prop. 8) and pi2d (Prop. 7) the quadratic V of the linearizat
 article's coordinates (``theory.energy_regions``): LAS on a region, or for Prop. 8 a uniform
 ultimate bound η with the friction, the load disturbance and the uncompensated gravity as bounded
 inputs (``property = "UUB"``, ``initial_ball``, ``gravity_compensation``, ``eta_at_most``).
-Kelly's normalized PID also takes ``property = "GAS"``: his Lyapunov function with the normalized
-cross term δ hᵀD q', h = q̃/(1 + ‖q̃‖), with δ chosen and proven exactly (``theory.global_pid``).
+Kelly's normalized PID and Arimoto's saturated PID also take ``property = "GAS"``: their Lyapunov
+functions with the cross term δ hᵀD q', h = q̃/(1 + ‖q̃‖) or sat(q̃), with δ chosen and the
+conditions proven exactly (``theory.global_pid``). Tomei's adaptive PD takes ``property`` =
+"convergence" (default: q̃, q' → 0 from every state) or "GAS" (also Φ(q_d) of full column rank),
+from his Lyapunov function (``theory.adaptive_pd``).
 
 Options: ``property`` = "GAS" | "LAS" (default GAS for energy templates, LAS for pid),
 ``epsilon`` (pid: a fixed ε instead of the search), ``region = { ball = r }`` or
@@ -48,7 +51,11 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     kind = control.kind
     regional = kind in REGION_KINDS or kind == "pid_normalized"
     default = "LAS" if kind in STRICT_KINDS or regional else "GAS"
-    prop = reader.string("property", default, choices=["GAS", "LAS", "UUB"] if kind in REGION_KINDS else ["GAS", "LAS"])
+    if kind == "pd_adaptive":
+        default, choices = "convergence", ["convergence", "GAS"]
+    else:
+        choices = ["GAS", "LAS", "UUB"] if kind in REGION_KINDS else ["GAS", "LAS"]
+    prop = reader.string("property", default, choices=choices)
     eps = reader.number("epsilon", None, positive=True)
     if eps is not None and kind not in STRICT_KINDS:
         raise reader.error(f"the {kind} certificate has no epsilon cross term" + (
@@ -133,13 +140,16 @@ def check_energy(model: Model, claim: Claim) -> Finding:
 
         if kind in REGION_KINDS or kind == "pid_normalized":
             return _check_regional(model, opts)
+        if kind == "pd_adaptive":
+            return _check_tomei(model, opts)
     except (ZeroDivisionError, sp.matrices.exceptions.NonInvertibleMatrixError) as exc:
         return Finding(None, "the template cannot be built for these gains", {"controller": kind},
                        f"a gain matrix the template inverts is singular ({exc}): the filter gain B_f and Ki must "
                        "be invertible")
     return Finding(None, f"no energy template for controller kind '{kind}' yet", {"controller": kind},
                    "energy_lyapunov covers pd_gravity and dirty_derivative (GAS), pid (LAS on a region), "
-                   "pd_observer (LAS, UUB), pi2d and pid_normalized (LAS); "
+                   "pid_normalized and pid_saturated (GAS, LAS), pd_adaptive (convergence, GAS), "
+                   "pd_observer (LAS, UUB), pi2d (LAS); "
                    "use local_exponential_stability, a lyapunov claim with an explicit V, or simulation")
 
 
@@ -176,9 +186,7 @@ def _check_strict_kind(model: Model, opts) -> Finding:
                                 "eps q~'D q' + (eps/2) z'Ki^-1 z - z'y~, z = v - u*",
                                 "property": opts["property"], "steps": _steps([step0, step1])}
     if opts["property"] == "GAS" and model.controller.structure.kind == "pid_saturated":
-        return Finding(None, "GAS (Proposition 6) is not certified: this template is Kelly's PID function, valid in "
-                       "sat's linear zone only; Arimoto's global saturated function is not implemented", evidence,
-                       "claim property = \"LAS\" with a region inside |y~_i| <= 1")
+        return _check_nonlinear_pid_gas(model)
     if opts["property"] == "GAS":
         return Finding(None, "GAS is not claimed for PID: Proposition 5 is semiglobal (far from the set-point the "
                        "cross term's Coriolis and gravity parts can make V' indefinite)", evidence,
@@ -240,7 +248,8 @@ def _check_strict_kind(model: Model, opts) -> Finding:
 
 
 _PROPOSITION = {"pd_observer": "Proposition 8", "pi2d": "Proposition 7",
-               "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65)"}
+               "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65)",
+               "pid_saturated": "Proposition 6 (Arimoto's saturated PID, Eqs. (66)-(67))"}
 
 
 def _check_regional(model: Model, opts) -> Finding:
@@ -256,7 +265,7 @@ def _check_regional(model: Model, opts) -> Finding:
                 "cancel against the kinetic energy as the PID integrator does)")
     evidence: dict[str, Any] = {"template": template, "property": opts["property"], "proposition": prop}
     if opts["property"] == "GAS" and kind == "pid_normalized":
-        return _check_normalized_gas(model)
+        return _check_nonlinear_pid_gas(model)
     if opts["property"] == "GAS":
         return Finding(None, f"GAS is not claimed for {kind}: {prop} is semiglobal (the gains depend on the initial "
                        "conditions) and the Coriolis terms defeat a global quadratic bound", evidence,
@@ -300,17 +309,20 @@ def _check_regional(model: Model, opts) -> Finding:
                    f"{proof.evidence['ball_inside']}", evidence)
 
 
-def _check_normalized_gas(model: Model) -> Finding:
-    """Kelly's normalized PID, GAS: the explicit Lyapunov function of theory.global_pid."""
+def _check_nonlinear_pid_gas(model: Model) -> Finding:
+    """Kelly's normalized / Arimoto's saturated PID, GAS: the explicit Lyapunov functions of
+    theory.global_pid."""
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.global_pid import BOUND_NAMES, prove_normalized_gas
+    from nlverify.theory.global_pid import BOUND_NAMES, prove_gas
 
+    kind = model.controller.structure.kind
     bounds = cached_bounds(model, BOUND_NAMES)
-    proof = prove_normalized_gas(model, bounds)
+    proof = prove_gas(model, bounds)
+    h, who = ("sat(q~)", "Arimoto") if kind == "pid_saturated" else ("q~/(1 + |q~|)", "Kelly")
     evidence: dict[str, Any] = {
-        "template": "Kelly's Lyapunov function: energy + shaped potential + delta h'D q' + (1/2t) zeta'Ki^-1 zeta, "
-                    "h = q~/(1 + |q~|), zeta = v - t Ki q~ - g(q_d), t = eps/delta",
-        "property": "GAS", "proposition": _PROPOSITION["pid_normalized"], "steps": _steps(proof.steps),
+        "template": f"{who}'s Lyapunov function: energy + shaped potential + delta h'D q' + (1/2t) zeta'Ki^-1 zeta, "
+                    f"h = {h}, zeta = v - t Ki q~ - g(q_d), t = eps/delta" + (" (eps = 1)" if kind == "pid_saturated" else ""),
+        "property": "GAS", "proposition": _PROPOSITION[kind], "steps": _steps(proof.steps),
         "bounds": {b: bounds[b].as_evidence() for b in BOUND_NAMES}, **proof.evidence}
     if proof.holds:
         return Finding(True, f"globally asymptotically stable: with t = {proof.evidence['t']} (delta = "
@@ -318,10 +330,34 @@ def _check_normalized_gas(model: Model) -> Finding:
                        "the sound d_m, d_M, k_c, k_g; the V' identity is proven on the loop; V radially unbounded, "
                        "V' <= -W(q~, q') and LaSalle", evidence)
     failed = [s for s in proof.steps if s.holds is not True]
-    return Finding(None, "GAS of the normalized PID is not proven by Kelly's Lyapunov function: " + failed[0].name,
+    smaller = "a smaller Ki" if kind == "pid_saturated" else "a smaller eps"
+    return Finding(None, f"GAS is not proven by {who}'s Lyapunov function: " + failed[0].name,
                    evidence, "; ".join(f"{s.name}: {s.detail}" for s in failed)
-                   + " (a smaller eps, a larger Kd, or Kp further above k_g widens the conditions; "
+                   + f" ({smaller}, a larger Kd, or Kp further above k_g widens the conditions; "
                    "LAS on a region may still be claimed)")
+
+
+def _check_tomei(model: Model, opts) -> Finding:
+    """Tomei's adaptive PD: his Lyapunov function (theory.adaptive_pd)."""
+    from nlverify.claims.euler_lagrange import cached_bounds
+    from nlverify.theory.adaptive_pd import BOUND_NAMES, prove_tomei
+
+    bounds = cached_bounds(model, BOUND_NAMES)
+    prop = opts["property"]
+    proof = prove_tomei(model, bounds, prop)
+    evidence: dict[str, Any] = {
+        "template": "Tomei's Lyapunov function: gamma (kinetic energy + 1/2 q~'Kp q~) + h'D q' + 1/2 |theta_hat - "
+                    "theta|^2, h = 2 q~/(1 + 2 |q~|^2)",
+        "property": prop, "proposition": "Tomei's adaptive PD, Eqs. (60)-(61)", "steps": _steps(proof.steps),
+        "bounds": {b: bounds[b].as_evidence() for b in BOUND_NAMES}, **proof.evidence}
+    if proof.holds:
+        what = ("the set-point (q_d, 0, theta) is globally asymptotically stable (Phi(q_d) has full column rank)"
+                if prop == "GAS" else "q~ -> 0 and q' -> 0 from every initial state, theta_hat bounded")
+        return Finding(True, f"{what}: gamma > gamma* (exact, sound bounds), the V' identity is proven on the loop, "
+                       "V radially unbounded, V' <= -W(q~, q') and LaSalle", evidence)
+    failed = [s for s in proof.steps if s.holds is not True]
+    return Finding(None, "Tomei's Lyapunov function does not prove the claim: " + failed[0].name, evidence,
+                   "; ".join(f"{s.name}: {s.detail}" for s in failed))
 
 
 register(ClaimKind(
@@ -329,7 +365,8 @@ register(ClaimKind(
     description="energy-based Lyapunov certificate for an EL loop: energy + shaped potential (pd_gravity, "
                 "dirty_derivative: GAS), Kelly's strict function with an eps cross term (pid: LAS on a region), "
                 "or the linearization's quadratic V (pd_observer, pi2d, pid_normalized: LAS on a region; pd_observer: UUB with eta); "
-                "pid_normalized: GAS by Kelly's normalized cross term",
+                "pid_normalized, pid_saturated: GAS by Kelly's normalized / Arimoto's saturated cross term; "
+                "pd_adaptive: convergence (or GAS) by Tomei's function",
     check=check_energy,
     read_options=read_energy_options,
     plants=("euler_lagrange",),

@@ -205,8 +205,10 @@ def _plant_hypotheses(model: Model) -> tuple:
 
 def _explicit_text(condition) -> str:
     ev = condition.evidence
-    if "eps_star_bound" in ev:
-        return f"eps = {ev['eps']:g} < eps* (about {ev['eps_star_bound']:.4g}, Kelly's Lyapunov function)"
+    if "star_bound" in ev:
+        who = "Arimoto" if ev["parameter"] == "sigma" else "Kelly"
+        return (f"{ev['parameter']} = {ev['value']:g} < {ev['parameter']}* (about {ev['star_bound']:.4g}, {who}'s "
+                "Lyapunov function)")
     if "gamma_star_bound" in ev:
         return f"gamma = {ev['gamma']:g} > gamma* (at most {ev['gamma_star_bound']:.4g}, Tomei's Lyapunov function)"
     lo, hi = ev.get("sigma_stable_float"), ev.get("sigma_unstable_float")

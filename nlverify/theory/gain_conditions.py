@@ -11,7 +11,8 @@ Per controller kind (``spec.el_controllers``):
   arithmetic Routh–Hurwitz) at σ = 1 — which proves local exponential stability, the
   conclusion of Prop. 5 — and the boundary is bracketed by bisection between a proven-stable
   and a proven-unstable σ. For ``pid_normalized`` also ε < ε*, the explicit form of Kelly's
-  "ε > 0 small" from his Lyapunov function (``theory.global_pid``), which gives GAS.
+  "ε > 0 small", and for ``pid_saturated`` Ki < σ* Ki, from their Lyapunov functions
+  (``theory.global_pid``), which give GAS.
 - ``pi2d`` (Prop. 7): B > 4 d_M I / d_m (Eq. (72), ERRATA 7), Kp > (4 k_g + 1) I (Eq. (73)), all
   gains diagonal positive definite; plus the local bound along σ K_I as above (the proposition
   is semiglobal: "there exist gains").
@@ -344,13 +345,13 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
             conds.append(_shaping_condition(model, control, el))
         if kind == "pid_normalized":
             conds.append(_pd_condition("eps > 0", k["eps"]))
-            if el.fully_actuated:
-                conds.append(_kelly_epsilon(model, bounds_for))
+        if kind != "pid" and el.fully_actuated:
+            conds.append(_nonlinear_pid_bound(model, bounds_for))
         conds.append(stability_ray(model, control, lambda s: {**control.gains, "ki": control.gains["ki"] * s}, "small"))
-        prop = {"pid": "Proposition 5 (PID, Eqs. (58)-(59))", "pid_saturated": "Proposition 6 (Arimoto, Eqs. (66)-(67))",
+        prop = {"pid": "Proposition 5 (PID, Eqs. (58)-(59))", "pid_saturated": "Proposition 6 (Arimoto, Eqs. (66)-(67); Prop. 6's conditions and Ki < sigma* Ki)",
                 "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65) (Prop. 5's conditions and eps < eps*)"}[kind]
         concl = {"pid": "locally asymptotically stable",
-                 "pid_saturated": "asymptotically stable (globally, per the cited proof)",
+                 "pid_saturated": "globally asymptotically stable (Ki < sigma* Ki: Arimoto's Lyapunov function)",
                  "pid_normalized": "globally asymptotically stable (eps < eps*: Kelly's Lyapunov function)"}[kind]
         return GainReport(prop, concl, tuple(conds))
     if kind == "pi2d":
@@ -523,15 +524,20 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
                      f"(<= {star:.6g}); tighten the bounds", role="explicit", margin=float(gamma) - star, evidence=ev)
 
 
-def _kelly_epsilon(model: Model, bounds_for: Callable) -> Condition:
-    """eps < eps*, the explicit form of Kelly's "eps > 0 a small constant" (Eqs. (64)-(65)), from
-    the Lyapunov function of ``theory.global_pid`` (its docstring has the derivation). Holds when
-    conditions (A)-(D) are proven exactly with the sound bounds; fails when eps is above an upper
-    bound of eps* computed with the best sampled d_m, d_M, k_c, k_g (eps* only shrinks as the
-    bounds loosen, so the true eps* is below it too)."""
+def _nonlinear_pid_bound(model: Model, bounds_for: Callable) -> Condition:
+    """eps < eps* (Kelly, Eqs. (64)-(65): "eps > 0 a small constant") or σ = 1 < σ* for Ki
+    (Arimoto, Prop. 6: "K_I sufficiently small"), explicit from their Lyapunov functions
+    (``theory.global_pid`` has the derivation). Holds when conditions (A)-(D) are proven exactly
+    with the sound bounds; fails when the gain is above an upper bound of the threshold computed
+    with the best sampled d_m, d_M, k_c, k_g (the threshold only shrinks as the bounds loosen, so
+    the true one is below it too)."""
     from nlverify.theory import global_pid as G
 
-    name = "eps < eps* (Kelly's Lyapunov function, explicit)"
+    control = model.controller.structure
+    saturated = control.kind == "pid_saturated"
+    name = ("Ki < sigma* Ki (Arimoto's Lyapunov function, explicit)" if saturated
+            else "eps < eps* (Kelly's Lyapunov function, explicit)")
+    what = "sigma" if saturated else "eps"
     why = G._applicable(model)
     if why is not None:
         return Condition(name, None, f"{name}: {why}", role="explicit")
@@ -539,28 +545,31 @@ def _kelly_epsilon(model: Model, bounds_for: Callable) -> Condition:
     sound = G.constants_from(model, bounds)
     if isinstance(sound, str):
         return Condition(name, None, f"{name}: {sound}", role="explicit")
-    k = _gains(model, model.controller.structure)
-    eps = k["eps"][0, 0]
+    k = _gains(model, control)
+    shape = G.shape_of(control.kind, sp.Matrix(k["kp"]).rows)
+    eps = G.law_epsilon(model)
     Kp, Ki = G._np(k["kp"]), G._np(k["ki"])
-    star, t_star, _ = G.epsilon_star(Kp, Ki, sound.floats())
-    ev = {"eps": float(eps), "eps_star_bound": star, "t_at_eps_star": t_star, **{f"{n}_sound": v for n, v in sound.floats().items()}}
-    chosen = G.choose(eps, k["kp"], k["ki"], sound)
+    star, t_star, _ = G.epsilon_star(Kp, Ki, sound.floats(), shape)
+    ev = {"parameter": what, "value": float(eps), "star_bound": star, "t_at_star": t_star,
+          **{f"{n}_sound": v for n, v in sound.floats().items()}}
+    chosen = G.choose(eps, k["kp"], k["ki"], sound, shape)
     if chosen is not None:
-        t, mu, delta, _ = chosen
-        ev.update({"t": str(t), "delta": str(delta), "mu": str(mu)})
-        return Condition(name, True, f"{name}: eps = {float(eps):g} < eps* ~ {star:.4g} (t = {float(t):.4g}, delta = "
-                         f"{float(delta):.4g}; exact with the sound bounds): with Kp - t Ki > k_g I the set-point is "
-                         "globally asymptotically stable", role="explicit", margin=star - float(eps), evidence=ev)
+        t, lam, delta, _ = chosen
+        ev.update({"t": str(t), "delta": str(delta), "lambda": str(lam)})
+        return Condition(name, True, f"{name}: {what} = {float(eps):g} < {what}* ~ {star:.4g} (t = {float(t):.4g}, "
+                         f"delta = {float(delta):.4g}; exact with the sound bounds): the set-point is globally "
+                         "asymptotically stable", role="explicit", margin=star - float(eps), evidence=ev)
     sampled = G.constants_from(model, bounds, sampled=True)
     if not isinstance(sampled, str):
-        _, _, upper = G.epsilon_star(Kp, Ki, sampled.floats())
-        ev["eps_star_upper_sampled"] = upper
+        _, _, upper = G.epsilon_star(Kp, Ki, sampled.floats(), shape)
+        ev["star_upper_sampled"] = upper
         if float(eps) > upper * (1 + 1e-6) + 1e-12:
-            return Condition(name, False, f"{name}: eps = {float(eps):g} is above eps*, which is at most {upper:.4g} "
-                             "(with the sampled d_m, d_M, k_c, k_g); the sufficient condition fails — the design may "
-                             "still be stable", role="explicit", margin=upper - float(eps), evidence=ev)
-    return Condition(name, None, f"{name}: eps = {float(eps):g} lies between the sound eps* (~ {star:.4g}) and its "
-                     "sampled upper bound; tighten the bounds", role="explicit", margin=star - float(eps), evidence=ev)
+            return Condition(name, False, f"{name}: {what} = {float(eps):g} is above {what}*, which is at most "
+                             f"{upper:.4g} (with the sampled d_m, d_M, k_c, k_g); the sufficient condition fails — "
+                             "the design may still be stable", role="explicit", margin=upper - float(eps), evidence=ev)
+    return Condition(name, None, f"{name}: {what} = {float(eps):g} lies between the sound {what}* (~ {star:.4g}) "
+                     "and its sampled upper bound; tighten the bounds", role="explicit", margin=star - float(eps),
+                     evidence=ev)
 
 
 def _computed_torque_exactness(model: Model, control: ELControl, el: ELData) -> Condition:
