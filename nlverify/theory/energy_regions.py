@@ -37,7 +37,7 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from flint import arb, fmpq
+from flint import arb, arb_mat, fmpq
 
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.printer import format_expr
@@ -322,6 +322,195 @@ def _weights_text(w) -> str:
     return "(" + ", ".join(f"{x:g}" for x in w) + ")" if w is not None else "(1, ..., 1)"
 
 
+# -- near the origin: the exact quadratic part and a Lagrange remainder bound ----------------------
+@dataclass(frozen=True)
+class QuadraticPartProof:
+    """−V' > 0 on {0 < V ≤ c} from −V' = uᵀW̃u − 2uᵀP̃Ñ(u) (W̃ = −(ÃᵀP̃ + P̃Ã) exact, Ñ the
+    field minus its linearization) and ‖Ñ(u)‖ ≤ ½K‖u‖² on {V ≤ c} (interval Hessians)."""
+
+    holds: bool
+    detail: str
+    kappa: float
+    K: float
+    level_max: float  # the largest level this K would allow (K is for this c's box: a hint above c)
+
+
+def _fq_ball(x) -> arb:
+    q = _fq(x)
+    return arb(q.p) / arb(q.q)
+
+
+def _norm2_upper(M: arb_mat, k: int) -> arb:
+    """An upper bound of the spectral norm of every matrix in the ball matrix M: the smaller of the
+    Frobenius norm and √(‖M‖₁‖M‖∞) of the entrywise magnitudes (each bounds ‖·‖₂ of every member)."""
+    mag = [[_up(float(abs(M[i, j]).upper())) for j in range(k)] for i in range(k)]  # floats ≥ |entries|
+    if not all(math.isfinite(x) for row in mag for x in row):
+        return arb("inf")
+    frob = sum((arb(x) * arb(x) for row in mag for x in row), arb(0))
+    rows = max(_up(float(sum((arb(x) for x in row), arb(0)).upper())) for row in mag)
+    cols = max(_up(float(sum((arb(mag[i][j]) for i in range(k)), arb(0)).upper())) for j in range(k))
+    bound = min(float(frob.sqrt().upper()), float((arb(rows) * arb(cols)).sqrt().upper()))
+    return arb(_up(bound))
+
+
+class FieldHessians:
+    """Interval Hessians ∇²F_j over a box in ξ, for the components of ξ' = F(ξ) that are not linear
+    (compiled once, by the exact forward-mode rules of ``theory.balls``; the linear components'
+    Hessians are exactly 0 and are left out)."""
+
+    def __init__(self, xi, F: sp.Matrix) -> None:
+        from nlverify.theory.balls import TaylorArbEvaluator
+
+        self.xi, self.k = tuple(xi), len(xi)
+        self.nonlinear = [j for j, f in enumerate(F) if not _is_linear(f, self.xi)]
+        self.eval = {j: TaylorArbEvaluator(F[j], self.xi, order=2) for j in self.nonlinear}
+
+    def at(self, box) -> dict | None:
+        """{j: Hessian rows (balls)} enclosing ∇²F_j on the box; None when an entry is not finite."""
+        balls = [arb(lo).union(arb(hi)) for lo, hi in box]
+        H = {j: ev.at(balls)[2] for j, ev in self.eval.items()}
+        if not all(x.is_finite() for h in H.values() for row in h for x in row):
+            return None
+        return H
+
+    def at_zero(self) -> dict[int, np.ndarray]:
+        """Float Hessians at 0: for choosing the weights only (a hint, never a proof)."""
+        H = self.at(tuple((0.0, 0.0) for _ in range(self.k))) or {}
+        return {j: np.array([[float(x.mid()) for x in row] for row in h]) for j, h in H.items()}
+
+
+def quadratic_part_estimate(A: np.ndarray, H0: dict[int, np.ndarray], weights, region: Region) -> float:
+    """Float estimate (a hint) of c_max / c for the quadratic-part bound with these weights: c_max
+    from κ and K at 0 (K only grows on a box), c the level the region allows; −inf when unusable."""
+    try:
+        P = float_lyapunov(A, weights)
+        ev = np.linalg.eigvalsh(P)
+        if ev.min() <= 0:
+            return -math.inf
+        T = np.linalg.inv(np.linalg.cholesky(P)).T
+        Ti = np.linalg.inv(T)
+        kappa = float(np.linalg.eigvalsh(T.T @ (-(A.T @ P + P @ A)) @ T).min())
+        K2 = sum(np.linalg.norm(T.T @ sum(Ti[i, j] * h for j, h in H0.items()) @ T, 2) ** 2
+                 for i in range(A.shape[0])) if H0 else 0.0
+        if region.kind == "ball":
+            c = ev.min() * region.size[0] ** 2
+        else:
+            Pinv = np.linalg.inv(P)
+            c = min(h * h / Pinv[i, i] for i, h in enumerate(region.size))
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+        return -math.inf
+    if kappa <= 0 or c <= 0:
+        return -math.inf
+    return math.inf if K2 == 0 else kappa ** 2 / K2 / c
+
+
+def quadratic_part_weights(A: np.ndarray, H0: dict[int, np.ndarray], region: Region):
+    """Weights W = diag(w) for AᵀP + PA = −W with the largest estimated c_max / c: the block
+    weights from {0.01, ..., 100}⁴, then a coordinate-wise refinement (floats: a hint only)."""
+    import itertools
+
+    k = A.shape[0]
+    n = k // 4
+    best, score = None, -math.inf
+    for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=4):
+        w = np.repeat(np.array(w), n)
+        s = quadratic_part_estimate(A, H0, w, region)
+        if s > score:
+            best, score = w, s
+    if best is None:
+        return None, score
+    for _ in range(2):
+        improved = False
+        for i in range(k):
+            for f in (0.1, 0.3, 3.0, 10.0):
+                w = best.copy()
+                w[i] *= f
+                s = quadratic_part_estimate(A, H0, w, region)
+                if s > score * (1 + 1e-6):
+                    best, score, improved = w, s, True
+        if not improved:
+            break
+    return best, score
+
+
+class QuadraticPart:
+    """The near-origin bound of −V' for V = ξᵀPξ and ξ' = F(ξ), F(0) = 0, A = ∂F/∂ξ(0) (both exact).
+
+    In whitened coordinates ξ = T u (T rational): V = uᵀP̃u, P̃ = TᵀPT, and
+        −V' = uᵀW̃u − 2 uᵀP̃ Ñ(u),   W̃ = −(ÃᵀP̃ + P̃Ã), Ã = T⁻¹AT,   Ñ(u) = T⁻¹(F(Tu) − ATu).
+    (i)   uᵀW̃u ≥ κ V, κ > 0 proven by interval LDLᵀ of W̃ − κP̃;
+    (ii)  Ñ(0) = 0 and ∇Ñ(0) = 0 exactly, so Ñ_i(u) = ½ uᵀ ∇²Ñ_i(ζ_i) u with ζ_i on the segment
+          [0, u] (Taylor, Lagrange remainder), and ∇²Ñ_i = Σ_j (T⁻¹)_ij Tᵀ ∇²F_j(Tζ) T. {V ≤ c} is
+          convex, so Tζ_i lies in its ξ-hull box B, where the interval Hessians of F_j are taken:
+          ‖Ñ(u)‖ ≤ ½ K ‖u‖², K² = Σ_i sup_B ‖∇²Ñ_i‖₂²;
+    (iii) |uᵀP̃Ñ| ≤ √V √μ̃_max ‖Ñ‖ and ‖u‖² ≤ V/μ̃_min (μ̃ exact eigenvalue bounds of P̃).
+    Together −V' ≥ V (κ − K √(μ̃_max V) / μ̃_min), positive on {0 < V ≤ c} when
+    κ μ̃_min > K √(μ̃_max c). No box is subdivided: one interval Hessian per field component.
+    """
+
+    def __init__(self, hessians: "FieldHessians", P: sp.Matrix, T: sp.Matrix, A: sp.Matrix) -> None:
+        from nlverify.theory.balls import ball_matrix
+
+        self.hessians, self.k = hessians, hessians.k
+        self.Pinv = sp.Matrix(P).inv()
+        Pt = T.T * sp.Matrix(P) * T
+        self.mu_min, self.mu_max = _eig_bound(Pt, False), _eig_bound(Pt, True)
+        self.kappa = _kappa(T.inv() * A * T, Pt)
+        self.Tb = arb_mat(ball_matrix(T))
+        self.Tib = ball_matrix(T.inv())
+
+    def hull(self, c: sp.Rational) -> tuple[float, ...]:
+        return tuple(_up(float((_fq_ball(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
+
+    def K(self, box) -> arb:
+        """√(Σ_i sup ‖∇²Ñ_i‖₂²) over the box (in ξ), an upper bound (inf when not finite)."""
+        k, nonlinear = self.k, self.hessians.nonlinear
+        H = self.hessians.at(box)
+        if H is None:
+            return arb("inf")
+        total = arb(0)
+        for i in range(k):
+            M = [[sum((self.Tib[i][j] * H[j][a][b] for j in nonlinear), arb(0)) for b in range(k)]
+                 for a in range(k)]
+            G = self.Tb.transpose() * arb_mat(M) * self.Tb
+            n = _norm2_upper(G, k)
+            total += n * n
+        return arb(_up(float(total.upper()))).sqrt()
+
+    def prove(self, c: sp.Rational) -> QuadraticPartProof:
+        if self.kappa is None:
+            return QuadraticPartProof(False, "no kappa > 0 with W - kappa P > 0 was proven", 0.0, math.inf, 0.0)
+        hull = self.hull(c)
+        K = self.K(tuple((-h, h) for h in hull))
+        if not K.is_finite():
+            return QuadraticPartProof(False, "the field's Hessian is not bounded on the hull box", float(self.kappa.mid()),
+                                      math.inf, 0.0)
+        mu_min, mu_max = _fq_ball(self.mu_min), _fq_ball(self.mu_max)
+        margin = self.kappa * mu_min - K * (mu_max * _fq_ball(c)).sqrt()
+        kap, Kf = float(self.kappa.lower()), float(K.upper())
+        c_max = (kap * float(mu_min.lower()) / (Kf * math.sqrt(float(mu_max.upper()))))**2 if Kf > 0 else math.inf
+        if margin > 0:
+            return QuadraticPartProof(True, (
+                f"-V' >= V (kappa - K sqrt(mu_max V)/mu_min) > 0 on {{0 < V <= {c}}}: the quadratic part "
+                f"u'W~u >= kappa V with kappa = {kap:.6g} (interval LDL' of W~ - kappa P~), the remainder "
+                f"|N~(u)| <= K |u|^2 / 2 with K = {Kf:.6g} (interval Hessians of the field on the box hull of "
+                f"{{V <= {c}}}, Lagrange form), mu_min = {self.mu_min}, mu_max = {self.mu_max} (P~ = T'PT, exact LDL'); "
+                "no box subdivision"), kap, Kf, c_max)
+        return QuadraticPartProof(False, (
+            f"the quadratic-part bound holds only up to V = {c_max:.4g} < c = {float(c):.4g} (kappa = {kap:.4g}, "
+            f"K = {Kf:.4g})"), kap, Kf, c_max)
+
+
+def _is_linear(f: sp.Expr, xi) -> bool:
+    """f is a polynomial of degree ≤ 1 in ξ with number coefficients, so its Hessian is exactly 0
+    (an exact structural test; False when unsure, which only costs an interval Hessian)."""
+    try:
+        poly = sp.Poly(sp.expand(f), *xi)
+    except sp.PolynomialError:
+        return False
+    return poly.total_degree() <= 1 and not any(c.free_symbols for c in poly.coeffs())
+
+
 # -- LAS on a region ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class RegionalProof:
@@ -346,11 +535,31 @@ def level_inside(region: Region, P: sp.Matrix, mu_min: sp.Rational) -> sp.Ration
     return sp.Rational(int(sp.floor(c * scale)), scale)
 
 
+def _sublevel_step(region: Region, c: sp.Rational, names) -> Step:
+    return Step("sublevel set inside the region", True,
+                f"{{V <= {c}}} ⊆ {region.describe(names)} (exact: " +
+                ("c = mu r^2, mu <= lambda_min(P) by exact LDL')" if region.kind == "ball"
+                 else "c = min h_i^2 / (P^-1)_ii, the ellipsoid's box hull)"))
+
+
+def _hull_text(c: sp.Rational, P: sp.Matrix, names) -> str:
+    """The per-coordinate extent of {V <= c}: |x_i| <= √(c (P⁻¹)_ii) (rounded up)."""
+    Pinv = sp.Matrix(P).inv()
+    return ", ".join(f"|{nm}| <= {_up(float(_fq_ball(c * Pinv[i, i]).sqrt().upper())):.4g}"
+                     for i, nm in enumerate(names))
+
+
 def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds: float = 20.0) -> RegionalProof:
-    """LAS of a pd_observer / pi2d loop on ``region`` (in the article's coordinates ξ)."""
+    """LAS of a pd_observer / pi2d loop on ``region`` (in the article's coordinates ξ).
+
+    First the quadratic-part bound (``QuadraticPart``: κV against a Lagrange remainder, one interval
+    Hessian per field component, no subdivision), with weights chosen for it; when it does not
+    reach the region's level, the box cover of ``certify.smooth`` (interval Hessian of −V' near 0,
+    lower bounds of −V' elsewhere) with weights chosen for that. ``seconds`` is CPU time.
+    """
     from nlverify.certify.smooth import _Prover
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     steps: list[Step] = []
     el = model.plant.structure
     if any(sp.Matrix(el.F).has(f) for f in (sp.sign, sp.Abs, sp.Heaviside)):
@@ -363,41 +572,80 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
         F = transformed_field(model, coords)
         A = jacobian_at_zero(F, coords.xi)
         why = hurwitz_or_refuse(A)
-        screen = FloatScreen(coords.xi, F, None, 0.0, 0.0, (), np.array(A.evalf(30), dtype=float))
+    except Refused as exc:
+        steps.append(Step("quadratic V of the linearization", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
+    Af = np.array(A.evalf(30), dtype=float)
+    names = list(coords.names)
+    steps.append(Step("set-point is an equilibrium; linearization Hurwitz", True,
+                      f"F(X0) = 0 (exact); A = dF/dx(0): {why}"))
+    tried: dict = {}
+    # 1. the quadratic-part bound: cheap, and near 0 it is what the box cover struggles with
+    try:
+        ops = int(sp.count_ops(F))
+        if ops > MAX_FIELD_OPS:
+            raise Refused(f"the loop's field has {ops} operations (limit {MAX_FIELD_OPS})")
+        hessians = FieldHessians(coords.xi, F)
+        weights, estimate = quadratic_part_weights(Af, hessians.at_zero(), region)
+        if weights is not None and estimate > 1:  # a float hint that the bound can reach the level
+            Q = quadratic_v(A, coords.xi, weights, why)
+            c = level_inside(region, Q.P, Q.mu_min)
+            T = whitening(sp.Matrix(Q.P))
+            qp = QuadraticPart(hessians, sp.Matrix(Q.P), T, A).prove(c)
+            tried = {"quadratic_part": qp.detail}
+            if qp.holds:
+                steps.append(Step("V = x'Px positive definite", True, (
+                    f"P rational (proposed by the float Lyapunov equation A'P + PA = -W, W = diag{_weights_text(weights)} "
+                    f"chosen for the quadratic-part bound on float estimates, rounded); {Q.pd}")))
+                steps.append(_sublevel_step(region, c, names))
+                steps.append(Step("-V' > 0 on the sublevel set", True, qp.detail))
+                radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
+                evidence = {"coordinates": coords.meaning, "P": [[str(v) for v in row] for row in Q.P.tolist()],
+                            "V": format_expr(Q.V), "level": str(c), "region": region.describe(names),
+                            "method": "quadratic part and Lagrange remainder (no box subdivision)",
+                            "whitening": "the bound is taken in u with x = T u, T = " + str(T.tolist()),
+                            "kappa": qp.kappa, "K": qp.K, "sublevel_hull": _hull_text(c, Q.P, names),
+                            "boxes": 0, "time_s": round(time.perf_counter() - t0, 2),
+                            "ball_inside": f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"}
+                return RegionalProof(True, tuple(steps), c, 0, evidence)
+    except Refused as exc:
+        tried = {"quadratic_part": str(exc)}
+    except Unsupported as exc:
+        steps.append(Step("interval evaluation", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
+    # 2. the box cover
+    try:
+        screen = FloatScreen(coords.xi, F, None, 0.0, 0.0, (), Af)
         weights, _ = screen.best_las(region)
         Q = quadratic_v(A, coords.xi, weights, why)
     except Refused as exc:
         steps.append(Step("quadratic V of the linearization", None, str(exc)))
-        return RegionalProof(None, tuple(steps))
-    xi = sp.Matrix(coords.xi)
-    steps.append(Step("set-point is an equilibrium; linearization Hurwitz", True,
-                      f"F(X0) = 0 (exact); A = dF/dx(0): {Q.hurwitz}"))
+        return RegionalProof(None, tuple(steps), evidence=tried)
     steps.append(Step("V = x'Px positive definite", True, f"P rational (proposed by the float Lyapunov equation "
                       f"A'P + PA = -W, W = diag{_weights_text(weights)} chosen on float samples, rounded); {Q.pd}"))
     c = level_inside(region, Q.P, Q.mu_min)
-    names = list(coords.names)
     try:
         # the proof runs in whitened coordinates u (x = T u, T'PT ~ I): same V, same level c
         wh = whiten(coords.xi, F, None, sp.Matrix(Q.P), A, ())
         size_guard(wh)
         u = sp.Matrix(wh.u)
         minus_vdot = -2 * (u.T * (wh.P * wh.F0))[0]  # product form: compiled as is, no expansion
-        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, seconds)
+        left = max(seconds - (time.process_time() - cpu0), 0.1)
+        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, left)
     except Refused as exc:
         steps.append(Step("interval proof set-up", None, str(exc)))
-        return RegionalProof(None, tuple(steps))
+        return RegionalProof(None, tuple(steps), evidence=tried)
     except Unsupported as exc:
         steps.append(Step("interval evaluation", None, str(exc)))
-        return RegionalProof(None, tuple(steps))
+        return RegionalProof(None, tuple(steps), evidence=tried)
     ok, why = prover.prove(c)
     evidence = {"coordinates": coords.meaning, "P": [[str(v) for v in row] for row in Q.P.tolist()],
                 "V": format_expr(Q.V), "level": str(c), "region": region.describe(names),
+                "method": "box cover (interval Hessian of -V' near 0, lower bounds of -V' elsewhere)",
                 "whitening": "the interval proof runs in u with x = T u, T = " + str(wh.T.tolist()),
-                "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2)}
-    steps.append(Step("sublevel set inside the region", True,
-                      f"{{V <= {c}}} ⊆ {region.describe(names)} (exact: " +
-                      ("c = mu r^2, mu <= lambda_min(P) by exact LDL')" if region.kind == "ball"
-                       else "c = min h_i^2 / (P^-1)_ii, the ellipsoid's box hull)")))
+                "sublevel_hull": _hull_text(c, Q.P, names),
+                "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2), **tried}
+    steps.append(_sublevel_step(region, c, names))
     steps.append(Step("-V' > 0 on the sublevel set", True if ok else None, why))
     if not ok:
         return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)

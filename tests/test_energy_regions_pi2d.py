@@ -1,0 +1,156 @@
+"""Regional certificates of the output-feedback loops: the quadratic-part bound (``QuadraticPart``)
+and the two-link Pelican arm under PI2D (Prop. 7).
+
+Truth comes from outside the code under test: a scalar system whose exact region of decrease is
+known by hand, and the Pelican loop written out below in numpy from the textbook equations of a
+two-link arm (Christoffel symbols by hand) and the law of Eqs. (68)-(71); the certificate's stored
+P and level are checked on samples of that loop, never against the prover's own evaluation.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from nlverify.claims.registry import lookup
+from nlverify.spec.loader import load_spec
+from nlverify.theory import energy_regions as R
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "specs" / "pelican-pi2d.toml"
+
+
+# -- the quadratic-part bound on systems with a hand-known answer ----------------------------------
+def _quadratic_part(F, xs, P):
+    F, P = sp.Matrix(F), sp.Matrix(P)
+    A = F.jacobian(xs).xreplace({x: 0 for x in xs})
+    return R.QuadraticPart(R.FieldHessians(xs, F), P, R.whitening(P), A)
+
+
+def test_scalar_bound_is_sound_and_nearly_tight():
+    # x' = -x + x^2, V = x^2: -V' = 2x^2 (1 - x) > 0 exactly for 0 < |x| < 1, so {V <= c} is a
+    # region of decrease iff c < 1. The bound kappa > K sqrt(c) with kappa -> 2, K = |F''| = 2
+    # reaches c < 1: it must prove 0.9 and may never prove c >= 1
+    x = sp.Symbol("x", real=True)
+    qp = _quadratic_part([-x + x**2], (x,), [[1]])
+    assert qp.prove(sp.Rational(9, 10)).holds
+    for c in (1, sp.Rational(11, 10), 4):
+        assert not qp.prove(sp.Integer(c)).holds
+
+
+def test_bound_never_claims_more_than_the_true_decrease_region():
+    # x' = -x + 3 y^2, y' = -y + x y with P = I: -V'/2 = x^2 + y^2 - 3 x y^2 - x y^2 = x^2 + y^2 - 4 x y^2;
+    # at (x, y) = (t, t) this is 2 t^2 - 4 t^3 < 0 for t > 1/2, i.e. V = 2 t^2 > 1/2
+    x, y = sp.symbols("x y", real=True)
+    qp = _quadratic_part([-x + 3 * y**2, -y + x * y], (x, y), sp.eye(2))
+    for c in (sp.Rational(1, 2), 1, 2):
+        assert not qp.prove(c).holds
+    proven = [c for c in (sp.Rational(1, 1000), sp.Rational(1, 100), sp.Rational(1, 20)) if qp.prove(c).holds]
+    assert proven, "the bound should reach a small level"
+    rng = np.random.default_rng(5)
+    for c in proven:
+        pts = rng.normal(size=(4000, 2))
+        pts *= math.sqrt(float(c)) * rng.uniform(0, 1, (4000, 1)) / np.linalg.norm(pts, axis=1, keepdims=True)
+        X, Y = pts[:, 0], pts[:, 1]
+        assert (X**2 + Y**2 - 4 * X * Y**2 > 0).all()
+
+
+# -- the Pelican PI2D loop, written out by hand --------------------------------------------------
+PARAMS = dict(l1=0.26, lc1=0.0983, lc2=0.0229, m1=6.5225, m2=2.0458, I1=0.1213, I2=0.0116, g0=9.81)
+GAINS = dict(kp=60.0, kd=np.array([7.0, 3.0]), ki=5.0, a=150.0, b=150.0, q_d=np.array([0.785, 1.571]))
+
+
+def _pelican_pi2d(x, ki=GAINS["ki"]):
+    """xi' for x = (q~, q', theta, z), z = v - g(q_d), rows of x (N, 8): Eqs. (68)-(71) with
+    theta = qc + B q, so theta' = -A theta + B q' and z' = v' = -Ki (q~ - theta)."""
+    p = PARAMS
+    qt, dq, th, z = x[:, 0:2], x[:, 2:4], x[:, 4:6], x[:, 6:8]
+    q = qt + GAINS["q_d"]
+    c2, s2 = np.cos(q[:, 1]), np.sin(q[:, 1])
+    a2 = p["m2"] * p["l1"] * p["lc2"]
+    d11 = p["m1"] * p["lc1"] ** 2 + p["m2"] * (p["l1"] ** 2 + p["lc2"] ** 2) + 2 * a2 * c2 + p["I1"] + p["I2"]
+    d12 = p["m2"] * p["lc2"] ** 2 + a2 * c2 + p["I2"]
+    d22 = p["m2"] * p["lc2"] ** 2 + p["I2"] + 0 * c2
+    # C(q, q') q' from the Christoffel symbols of D: h = -a2 sin q2
+    h = -a2 * s2
+    cq1 = h * dq[:, 1] * dq[:, 0] + h * (dq[:, 0] + dq[:, 1]) * dq[:, 1]
+    cq2 = -h * dq[:, 0] * dq[:, 0]
+
+    def grav(qq):
+        k1 = (p["m1"] * p["lc1"] + p["m2"] * p["l1"]) * p["g0"]
+        k2 = p["m2"] * p["lc2"] * p["g0"]
+        return np.stack([k1 * np.sin(qq[..., 0]) + k2 * np.sin(qq[..., 0] + qq[..., 1]),
+                         k2 * np.sin(qq[..., 0] + qq[..., 1])], axis=-1)
+
+    u = -GAINS["kp"] * qt - GAINS["kd"] * th + z + grav(GAINS["q_d"])
+    r1 = u[:, 0] - cq1 - grav(q)[:, 0]
+    r2 = u[:, 1] - cq2 - grav(q)[:, 1]
+    det = d11 * d22 - d12**2
+    ddq = np.stack([(d22 * r1 - d12 * r2) / det, (-d12 * r1 + d11 * r2) / det], axis=1)
+    dth = -GAINS["a"] * th + GAINS["b"] * dq
+    dz = -ki * (qt - th)
+    return np.hstack([dq, ddq, dth, dz])
+
+
+def _jacobian(f, k=8, h=1e-6):
+    return np.array([(f(h * np.eye(k)[[i]]) - f(-h * np.eye(k)[[i]]))[0] / (2 * h) for i in range(k)]).T
+
+
+def test_hand_loop_agrees_with_the_compiled_field():
+    # a guard for the test itself: the hand loop is the same system as the spec's
+    spec = load_spec(SPEC)
+    coords = R.article_coordinates(spec.model)
+    F = sp.lambdify(coords.xi, list(R.transformed_field(spec.model, coords)), "numpy")
+    pts = np.random.default_rng(2).uniform(-0.3, 0.3, (20, 8))
+    ours = _pelican_pi2d(pts)
+    theirs = np.array([[float(v) for v in F(*row)] for row in pts])
+    assert np.allclose(ours, theirs, rtol=1e-9, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    spec = load_spec(SPEC)
+    claim = next(c for c in spec.claims if c.kind == "energy_lyapunov")
+    return claim, lookup(claim.kind).check(spec.model, claim)
+
+
+def test_pelican_pi2d_region_is_proven_within_the_default_budget(shipped):
+    claim, finding = shipped
+    assert finding.holds is True, finding.reason
+    assert "Proposition 7" in finding.summary
+    assert finding.evidence["time_s"] < 20
+
+
+def test_stored_region_satisfies_the_inequalities_on_the_hand_loop(shipped):
+    claim, finding = shipped
+    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in finding.evidence["P"]]), dtype=float)
+    c = float(sp.Rational(finding.evidence["level"]))
+    r = 0.1  # the spec's ball
+    # {V <= c} inside the ball: c <= lambda_min(P) r^2
+    assert c <= np.linalg.eigvalsh(P).min() * r**2 * (1 + 1e-12)
+    rng = np.random.default_rng(11)
+    L = np.linalg.cholesky(P)
+    u = rng.normal(size=(20000, 8))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    u *= np.sqrt(c) * np.concatenate([np.ones((4000, 1)), rng.uniform(1e-3, 1, (16000, 1)) ** (1 / 8)])
+    x = np.linalg.solve(L.T, u.T).T  # x'Px = |u|^2 <= c
+    V = np.einsum("ni,ij,nj->n", x, P, x)
+    assert (V <= c * (1 + 1e-9)).all() and (np.linalg.norm(x, axis=1) <= r * (1 + 1e-9)).all()
+    minus_vdot = -2 * np.einsum("ni,ij,nj->n", x, P, _pelican_pi2d(x))
+    assert (minus_vdot > 0).all()
+
+
+def test_unstable_pi2d_gains_never_pass(tmp_path):
+    # Ki = 13 * 5: the hand loop's linearization has an eigenvalue in Re s > 0 (the gain claim of
+    # the shipped spec puts the loss of stability at sigma ~ 12); no regional certificate may pass
+    assert max(np.linalg.eigvals(_jacobian(lambda x: _pelican_pi2d(x, ki=65.0))).real) > 0
+    text = SPEC.read_text().replace("ki = [5, 5]", "ki = [65, 65]")
+    assert "ki = [65, 65]" in text
+    path = tmp_path / "unstable.toml"
+    path.write_text(text)
+    spec = load_spec(path)
+    claim = next(c for c in spec.claims if c.kind == "energy_lyapunov")
+    finding = lookup(claim.kind).check(spec.model, claim)
+    assert finding.holds is None and "not Hurwitz" in finding.reason
