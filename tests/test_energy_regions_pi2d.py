@@ -26,13 +26,13 @@ SPEC = ROOT / "specs" / "pelican-pi2d.toml"
 def _quadratic_part(F, xs, P):
     F, P = sp.Matrix(F), sp.Matrix(P)
     A = F.jacobian(xs).xreplace({x: 0 for x in xs})
-    return R.QuadraticPart(R.FieldHessians(xs, F), P, R.whitening(P), A)
+    return R.QuadraticPart(R.FieldHessians(xs, F), P, A)
 
 
 def test_scalar_bound_is_sound_and_nearly_tight():
     # x' = -x + x^2, V = x^2: -V' = 2x^2 (1 - x) > 0 exactly for 0 < |x| < 1, so {V <= c} is a
-    # region of decrease iff c < 1. The bound kappa > K sqrt(c) with kappa -> 2, K = |F''| = 2
-    # reaches c < 1: it must prove 0.9 and may never prove c >= 1
+    # region of decrease iff c < 1. The bound W - sqrt(c) sqrt(P) |F''| = 2 - 2 sqrt(c) > 0 reaches
+    # c < 1: it must prove 0.9 and may never prove c >= 1
     x = sp.Symbol("x", real=True)
     qp = _quadratic_part([-x + x**2], (x,), [[1]])
     assert qp.prove(sp.Rational(9, 10)).holds
@@ -42,10 +42,12 @@ def test_scalar_bound_is_sound_and_nearly_tight():
 
 def test_bound_never_claims_more_than_the_true_decrease_region():
     # x' = -x + 3 y^2, y' = -y + x y with P = I: -V'/2 = x^2 + y^2 - 3 x y^2 - x y^2 = x^2 + y^2 - 4 x y^2;
-    # at (x, y) = (t, t) this is 2 t^2 - 4 t^3 < 0 for t > 1/2, i.e. V = 2 t^2 > 1/2
+    # at (x, y) = (t, t) this is 2 t^2 - 4 t^3 < 0 for t > 1/2, i.e. V = 2 t^2 > 1/2. By hand the
+    # bound's matrix is 2I - sqrt(c) (diag(0, 6) + |[[0, 1], [1, 0]]|) = diag(2 - sqrt(c), 2 - 7 sqrt(c)):
+    # definite for c < 4/49, so 1/20 is within reach and 1/10 is not
     x, y = sp.symbols("x y", real=True)
     qp = _quadratic_part([-x + 3 * y**2, -y + x * y], (x, y), sp.eye(2))
-    for c in (sp.Rational(1, 2), 1, 2):
+    for c in (sp.Rational(1, 10), sp.Rational(1, 2), 1, 2):
         assert not qp.prove(c).holds
     proven = [c for c in (sp.Rational(1, 1000), sp.Rational(1, 100), sp.Rational(1, 20)) if qp.prove(c).holds]
     assert proven, "the bound should reach a small level"
@@ -127,9 +129,11 @@ def test_stored_region_satisfies_the_inequalities_on_the_hand_loop(shipped):
     claim, finding = shipped
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in finding.evidence["P"]]), dtype=float)
     c = float(sp.Rational(finding.evidence["level"]))
-    r = 0.1  # the spec's ball
-    # {V <= c} inside the ball: c <= lambda_min(P) r^2
-    assert c <= np.linalg.eigvalsh(P).min() * r**2 * (1 + 1e-12)
+    h = np.array([0.2, 0.2, 4, 12, 16, 12, 1.5, 1.5])  # the spec's box
+    # {V <= c} inside the box: its hull half-widths sqrt(c (P^-1)_ii) are at most h_i
+    assert (np.sqrt(c * np.diag(np.linalg.inv(P))) <= h * (1 + 1e-9)).all()
+    # and it reaches q~ beyond 0.1 rad in both joints (what the docs and the spec comment say)
+    assert (np.sqrt(c * np.diag(np.linalg.inv(P)))[:2] > 0.1).all()
     rng = np.random.default_rng(11)
     L = np.linalg.cholesky(P)
     u = rng.normal(size=(20000, 8))
@@ -137,7 +141,7 @@ def test_stored_region_satisfies_the_inequalities_on_the_hand_loop(shipped):
     u *= np.sqrt(c) * np.concatenate([np.ones((4000, 1)), rng.uniform(1e-3, 1, (16000, 1)) ** (1 / 8)])
     x = np.linalg.solve(L.T, u.T).T  # x'Px = |u|^2 <= c
     V = np.einsum("ni,ij,nj->n", x, P, x)
-    assert (V <= c * (1 + 1e-9)).all() and (np.linalg.norm(x, axis=1) <= r * (1 + 1e-9)).all()
+    assert (V <= c * (1 + 1e-9)).all() and (np.abs(x) <= h * (1 + 1e-9)).all()
     minus_vdot = -2 * np.einsum("ni,ij,nj->n", x, P, _pelican_pi2d(x))
     assert (minus_vdot > 0).all()
 

@@ -42,7 +42,7 @@ from flint import arb, arb_mat, fmpq
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.printer import format_expr
 from nlverify.theory.balls import ArbEvaluator, Unsupported
-from nlverify.theory.bounds import _balls, _down, _up
+from nlverify.theory.bounds import _balls, _down, _up, interval_positive_definite
 from nlverify.theory.energy import Region, Step, _cover
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 from nlverify.theory.linearized_certificate import _positive_definite
@@ -322,35 +322,19 @@ def _weights_text(w) -> str:
     return "(" + ", ".join(f"{x:g}" for x in w) + ")" if w is not None else "(1, ..., 1)"
 
 
-# -- near the origin: the exact quadratic part and a Lagrange remainder bound ----------------------
+# -- near the origin: the exact quadratic part against a matrix bound of the remainder -----------
 @dataclass(frozen=True)
 class QuadraticPartProof:
-    """−V' > 0 on {0 < V ≤ c} from −V' = uᵀW̃u − 2uᵀP̃Ñ(u) (W̃ = −(ÃᵀP̃ + P̃Ã) exact, Ñ the
-    field minus its linearization) and ‖Ñ(u)‖ ≤ ½K‖u‖² on {V ≤ c} (interval Hessians)."""
+    """−V' > 0 on {0 < V ≤ c} from −V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ (see ``QuadraticPart``)."""
 
     holds: bool
     detail: str
-    kappa: float
-    K: float
-    level_max: float  # the largest level this K would allow (K is for this c's box: a hint above c)
+    level_max: float  # a float hint: the level at which the matrix would stop being definite (this box)
 
 
 def _fq_ball(x) -> arb:
     q = _fq(x)
     return arb(q.p) / arb(q.q)
-
-
-def _norm2_upper(M: arb_mat, k: int) -> arb:
-    """An upper bound of the spectral norm of every matrix in the ball matrix M: the smaller of the
-    Frobenius norm and √(‖M‖₁‖M‖∞) of the entrywise magnitudes (each bounds ‖·‖₂ of every member)."""
-    mag = [[_up(float(abs(M[i, j]).upper())) for j in range(k)] for i in range(k)]  # floats ≥ |entries|
-    if not all(math.isfinite(x) for row in mag for x in row):
-        return arb("inf")
-    frob = sum((arb(x) * arb(x) for row in mag for x in row), arb(0))
-    rows = max(_up(float(sum((arb(x) for x in row), arb(0)).upper())) for row in mag)
-    cols = max(_up(float(sum((arb(mag[i][j]) for i in range(k)), arb(0)).upper())) for j in range(k))
-    bound = min(float(frob.sqrt().upper()), float((arb(rows) * arb(cols)).sqrt().upper()))
-    return arb(_up(bound))
 
 
 class FieldHessians:
@@ -379,126 +363,184 @@ class FieldHessians:
         return {j: np.array([[float(x.mid()) for x in row] for row in h]) for j, h in H.items()}
 
 
-def quadratic_part_estimate(A: np.ndarray, H0: dict[int, np.ndarray], weights, region: Region) -> float:
-    """Float estimate (a hint) of c_max / c for the quadratic-part bound with these weights: c_max
-    from κ and K at 0 (K only grows on a box), c the level the region allows; −inf when unusable."""
-    try:
-        P = float_lyapunov(A, weights)
-        ev = np.linalg.eigvalsh(P)
-        if ev.min() <= 0:
-            return -math.inf
-        T = np.linalg.inv(np.linalg.cholesky(P)).T
-        Ti = np.linalg.inv(T)
-        kappa = float(np.linalg.eigvalsh(T.T @ (-(A.T @ P + P @ A)) @ T).min())
-        K2 = sum(np.linalg.norm(T.T @ sum(Ti[i, j] * h for j, h in H0.items()) @ T, 2) ** 2
-                 for i in range(A.shape[0])) if H0 else 0.0
-        if region.kind == "ball":
-            c = ev.min() * region.size[0] ** 2
-        else:
-            Pinv = np.linalg.inv(P)
-            c = min(h * h / Pinv[i, i] for i, h in enumerate(region.size))
-    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
-        return -math.inf
-    if kappa <= 0 or c <= 0:
-        return -math.inf
-    return math.inf if K2 == 0 else kappa ** 2 / K2 / c
+def _abs_matrix(M: np.ndarray) -> np.ndarray:
+    """|M| = V|Λ|Vᵀ for a symmetric float matrix, plus a small multiple of I (so that |M| ∓ M is
+    positive definite with a margin the interval check can see)."""
+    M = (M + M.T) / 2
+    ev, vec = np.linalg.eigh(M)
+    scale = float(np.abs(ev).max()) if ev.size else 0.0
+    out = vec @ np.diag(np.abs(ev)) @ vec.T + (1e-9 * scale + 1e-300) * np.eye(M.shape[0])
+    return (out + out.T) / 2  # exactly symmetric (float addition commutes): its quadratic form is the matrix
 
 
-def quadratic_part_weights(A: np.ndarray, H0: dict[int, np.ndarray], region: Region):
-    """Weights W = diag(w) for AᵀP + PA = −W with the largest estimated c_max / c: the block
-    weights from {0.01, ..., 100}⁴, then a coordinate-wise refinement (floats: a hint only)."""
-    import itertools
+def _quadratic_part_matrix(A: np.ndarray, P: np.ndarray, H0: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Floats: W = −(AᵀP + PA) and S = Σ_j √P_jj |H_j| (the bound's two matrices, for hints)."""
+    W = -(A.T @ P + P @ A)
+    S = sum((math.sqrt(P[j, j]) * _abs_matrix(h) for j, h in H0.items()), np.zeros_like(P))
+    return (W + W.T) / 2, S
 
-    k = A.shape[0]
-    n = k // 4
-    best, score = None, -math.inf
-    for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=4):
-        w = np.repeat(np.array(w), n)
-        s = quadratic_part_estimate(A, H0, w, region)
-        if s > score:
-            best, score = w, s
-    if best is None:
-        return None, score
-    for _ in range(2):
-        improved = False
-        for i in range(k):
-            for f in (0.1, 0.3, 3.0, 10.0):
-                w = best.copy()
-                w[i] *= f
-                s = quadratic_part_estimate(A, H0, w, region)
-                if s > score * (1 + 1e-6):
-                    best, score, improved = w, s, True
-        if not improved:
-            break
-    return best, score
+
+def _definite_up_to(W: np.ndarray, S: np.ndarray) -> float:
+    """The largest t with W − t S ≻ 0 (floats; W ≻ 0 assumed, inf when S = 0)."""
+    L = np.linalg.cholesky(W)
+    Li = np.linalg.inv(L)
+    top = float(np.linalg.eigvalsh(Li @ S @ Li.T).max())
+    return math.inf if top <= 0 else 1.0 / top
 
 
 class QuadraticPart:
     """The near-origin bound of −V' for V = ξᵀPξ and ξ' = F(ξ), F(0) = 0, A = ∂F/∂ξ(0) (both exact).
 
-    In whitened coordinates ξ = T u (T rational): V = uᵀP̃u, P̃ = TᵀPT, and
-        −V' = uᵀW̃u − 2 uᵀP̃ Ñ(u),   W̃ = −(ÃᵀP̃ + P̃Ã), Ã = T⁻¹AT,   Ñ(u) = T⁻¹(F(Tu) − ATu).
-    (i)   uᵀW̃u ≥ κ V, κ > 0 proven by interval LDLᵀ of W̃ − κP̃;
-    (ii)  Ñ(0) = 0 and ∇Ñ(0) = 0 exactly, so Ñ_i(u) = ½ uᵀ ∇²Ñ_i(ζ_i) u with ζ_i on the segment
-          [0, u] (Taylor, Lagrange remainder), and ∇²Ñ_i = Σ_j (T⁻¹)_ij Tᵀ ∇²F_j(Tζ) T. {V ≤ c} is
-          convex, so Tζ_i lies in its ξ-hull box B, where the interval Hessians of F_j are taken:
-          ‖Ñ(u)‖ ≤ ½ K ‖u‖², K² = Σ_i sup_B ‖∇²Ñ_i‖₂²;
-    (iii) |uᵀP̃Ñ| ≤ √V √μ̃_max ‖Ñ‖ and ‖u‖² ≤ V/μ̃_min (μ̃ exact eigenvalue bounds of P̃).
-    Together −V' ≥ V (κ − K √(μ̃_max V) / μ̃_min), positive on {0 < V ≤ c} when
-    κ μ̃_min > K √(μ̃_max c). No box is subdivided: one interval Hessian per field component.
+    −V' = ξᵀWξ − 2ξᵀP N(ξ), W = −(AᵀP + PA), N = F − Aξ. For a component N_j that is not linear,
+    N_j(0) = 0 and ∇N_j(0) = 0 exactly, so N_j(ξ) = ½ ξᵀ∇²F_j(ζ_j)ξ with ζ_j on the segment [0, ξ]
+    (Taylor, Lagrange remainder); {V ≤ c} is convex, so ζ_j lies in its box hull B, where the
+    interval Hessian H_j = Hm_j ± R_j is taken. Then, on {V ≤ c}:
+    (i)   |ξᵀ∇²F_j(ζ_j)ξ| ≤ ξᵀQ_jξ, Q_j = |Hm_j| + diag(Σ_b (R_j)_ab): |ξᵀHm_jξ| ≤ ξᵀ|Hm_j|ξ (|Hm_j| ∓ Hm_j ≻ 0,
+          interval LDLᵀ) and |ξᵀΔξ| ≤ Σ_ab R_ab |ξ_a||ξ_b| ≤ Σ_a ξ_a² Σ_b R_ab (2|ξ_a ξ_b| ≤ ξ_a² + ξ_b²);
+    (ii)  |(Pξ)_j| ≤ √(P_jj) √V ≤ √(P_jj c) (Cauchy–Schwarz in the inner product of P);
+    so −V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ, and −V' > 0 on {V ≤ c} \\ {0} when that matrix is positive
+    definite (interval LDLᵀ). The comparison is a matrix one: the remainder is weighed against W
+    direction by direction (where W is large, a large remainder is harmless), which a bound
+    κV − K‖ξ‖³ throws away. No box is subdivided: one interval Hessian per nonlinear component.
     """
 
-    def __init__(self, hessians: "FieldHessians", P: sp.Matrix, T: sp.Matrix, A: sp.Matrix) -> None:
+    PREC = 212  # bits for the interval LDLᵀ of ill-conditioned matrices (P's condition number ~ 1e5)
+
+    def __init__(self, hessians: FieldHessians, P: sp.Matrix, A: sp.Matrix) -> None:
+        from flint import ctx
+
         from nlverify.theory.balls import ball_matrix
 
         self.hessians, self.k = hessians, hessians.k
-        self.Pinv = sp.Matrix(P).inv()
-        Pt = T.T * sp.Matrix(P) * T
-        self.mu_min, self.mu_max = _eig_bound(Pt, False), _eig_bound(Pt, True)
-        self.kappa = _kappa(T.inv() * A * T, Pt)
-        self.Tb = arb_mat(ball_matrix(T))
-        self.Tib = ball_matrix(T.inv())
+        self.P = sp.Matrix(P)
+        self.Pinv = self.P.inv()
+        old, ctx.prec = ctx.prec, self.PREC
+        try:
+            self.W = ball_matrix(-(A.T * self.P + self.P * A))
+            self.root_pjj = {j: _fq_ball(self.P[j, j]).sqrt() for j in hessians.nonlinear}
+        finally:
+            ctx.prec = old
+        self.Wf = np.array([[float(x.mid()) for x in row] for row in self.W])
 
     def hull(self, c: sp.Rational) -> tuple[float, ...]:
         return tuple(_up(float((_fq_ball(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
 
-    def K(self, box) -> arb:
-        """√(Σ_i sup ‖∇²Ñ_i‖₂²) over the box (in ξ), an upper bound (inf when not finite)."""
-        k, nonlinear = self.k, self.hessians.nonlinear
-        H = self.hessians.at(box)
-        if H is None:
-            return arb("inf")
-        total = arb(0)
-        for i in range(k):
-            M = [[sum((self.Tib[i][j] * H[j][a][b] for j in nonlinear), arb(0)) for b in range(k)]
-                 for a in range(k)]
-            G = self.Tb.transpose() * arb_mat(M) * self.Tb
-            n = _norm2_upper(G, k)
-            total += n * n
-        return arb(_up(float(total.upper()))).sqrt()
+    def _dominating(self, H) -> tuple[list, str | None]:
+        """Q_j ≽ |every matrix in the ball matrix H| as balls, or a reason."""
+        k = self.k
+        mid = np.array([[float(x.mid()) for x in row] for row in H])
+        absf = _abs_matrix(mid)
+        mid_b = [[arb(H[a][b].mid()) for b in range(k)] for a in range(k)]
+        Qa = [[arb(float(absf[a, b])) for b in range(k)] for a in range(k)]
+        for sign in (1, -1):
+            if not interval_positive_definite([[Qa[a][b] - sign * mid_b[a][b] for b in range(k)] for a in range(k)]):
+                return [], "|Hm| -+ Hm > 0 could not be proven"
+        rows = [_up(float(sum((arb(H[a][b].rad()) for b in range(k)), arb(0)).upper())) for a in range(k)]
+        return [[Qa[a][b] + (arb(rows[a]) if a == b else arb(0)) for b in range(k)] for a in range(k)], None
 
     def prove(self, c: sp.Rational) -> QuadraticPartProof:
-        if self.kappa is None:
-            return QuadraticPartProof(False, "no kappa > 0 with W - kappa P > 0 was proven", 0.0, math.inf, 0.0)
-        hull = self.hull(c)
-        K = self.K(tuple((-h, h) for h in hull))
-        if not K.is_finite():
-            return QuadraticPartProof(False, "the field's Hessian is not bounded on the hull box", float(self.kappa.mid()),
-                                      math.inf, 0.0)
-        mu_min, mu_max = _fq_ball(self.mu_min), _fq_ball(self.mu_max)
-        margin = self.kappa * mu_min - K * (mu_max * _fq_ball(c)).sqrt()
-        kap, Kf = float(self.kappa.lower()), float(K.upper())
-        c_max = (kap * float(mu_min.lower()) / (Kf * math.sqrt(float(mu_max.upper()))))**2 if Kf > 0 else math.inf
-        if margin > 0:
+        from flint import ctx
+
+        H = self.hessians.at(tuple((-h, h) for h in self.hull(c)))
+        if H is None:
+            return QuadraticPartProof(False, "the field's Hessian is not bounded on the box hull of the sublevel set", 0.0)
+        k = self.k
+        old, ctx.prec = ctx.prec, self.PREC
+        try:
+            S = [[arb(0)] * k for _ in range(k)]
+            for j, h in H.items():
+                Q, why = self._dominating(h)
+                if why:
+                    return QuadraticPartProof(False, f"component {j + 1}: {why}", 0.0)
+                S = [[S[a][b] + self.root_pjj[j] * Q[a][b] for b in range(k)] for a in range(k)]
+            root_c = _fq_ball(c).sqrt()
+            M = [[self.W[a][b] - root_c * S[a][b] for b in range(k)] for a in range(k)]
+            holds = interval_positive_definite(M)
+        finally:
+            ctx.prec = old
+        Sf = np.array([[float(x.mid()) for x in row] for row in S])
+        try:
+            t = _definite_up_to(self.Wf, Sf)
+            level_max = t * t
+        except np.linalg.LinAlgError:
+            level_max = 0.0
+        if holds:
             return QuadraticPartProof(True, (
-                f"-V' >= V (kappa - K sqrt(mu_max V)/mu_min) > 0 on {{0 < V <= {c}}}: the quadratic part "
-                f"u'W~u >= kappa V with kappa = {kap:.6g} (interval LDL' of W~ - kappa P~), the remainder "
-                f"|N~(u)| <= K |u|^2 / 2 with K = {Kf:.6g} (interval Hessians of the field on the box hull of "
-                f"{{V <= {c}}}, Lagrange form), mu_min = {self.mu_min}, mu_max = {self.mu_max} (P~ = T'PT, exact LDL'); "
-                "no box subdivision"), kap, Kf, c_max)
+                f"-V' >= x'(W - sqrt(c) sum_j sqrt(P_jj) Q_j)x and that matrix is positive definite (interval LDL') "
+                f"for c = {c}: W = -(A'P + PA) the exact quadratic part, Q_j >= |Hessian of F_j| on the box hull of "
+                f"{{V <= {c}}} (Lagrange remainder of the {len(H)} nonlinear components: {', '.join(str(j + 1) for j in H)}); "
+                "no box subdivision"), level_max)
         return QuadraticPartProof(False, (
-            f"the quadratic-part bound holds only up to V = {c_max:.4g} < c = {float(c):.4g} (kappa = {kap:.4g}, "
-            f"K = {Kf:.4g})"), kap, Kf, c_max)
+            f"W - sqrt(c) sum_j sqrt(P_jj) Q_j is not proven positive definite at c = {float(c):.4g} (with this "
+            f"box's Hessians it stays definite up to about V = {level_max:.4g})"), level_max)
+
+
+def quadratic_part_estimate(A: np.ndarray, H0: dict[int, np.ndarray], weights, region: Region) -> tuple[float, float]:
+    """Float estimates (hints) for the quadratic-part bound with these weights: c_max / c (c_max
+    from the Hessians at 0, which only grow on a box; c the level the region allows) and how much
+    of the region {V ≤ c} fills: for a ball the radius √(c / λ_max(P)) of the Euclidean ball inside
+    it, for a box the smallest fraction √(c (P⁻¹)_ii) / h_i of a half-width it reaches; (−inf, 0)
+    when unusable."""
+    try:
+        P = float_lyapunov(A, weights)
+        ev = np.linalg.eigvalsh(P)
+        if ev.min() <= 0:
+            return -math.inf, 0.0
+        W, S = _quadratic_part_matrix(A, P, H0)
+        t = _definite_up_to(W, S)
+        if region.kind == "ball":
+            c = ev.min() * region.size[0] ** 2
+            shape = math.sqrt(c / ev.max())
+        else:
+            Pinv = np.linalg.inv(P)
+            c = min(h * h / Pinv[i, i] for i, h in enumerate(region.size))
+            shape = min(math.sqrt(c * Pinv[i, i]) / h for i, h in enumerate(region.size))
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+        return -math.inf, 0.0
+    if c <= 0:
+        return -math.inf, 0.0
+    return t * t / c, shape
+
+
+# The Hessians on the hull box exceed those at 0 (velocities and angles range over the box): the
+# weights are tried with an estimated margin of 4, then 16, then the largest margin found
+QP_MARGINS = (4.0, 16.0, math.inf)
+
+
+def quadratic_part_weights(A: np.ndarray, H0: dict[int, np.ndarray], region: Region, margin: float = 4.0):
+    """Weights W = diag(w) for AᵀP + PA = −W (floats: a hint only; the proof decides): among those
+    with an estimated c_max / c ≥ margin, the one whose {V ≤ c} fills the region best (see
+    ``quadratic_part_estimate``: the sublevel set is the proven region of attraction); without
+    any, the largest c_max / c. Block weights from {0.01, ..., 100}⁴, then a coordinate-wise
+    refinement. Returns (weights or None, the estimated c_max / c)."""
+    import itertools
+
+    def key(w):
+        ratio, fill = quadratic_part_estimate(A, H0, w, region)
+        return ((1, fill) if ratio >= margin else (0, ratio)), ratio
+
+    k = A.shape[0]
+    n = k // 4  # the article's x has four blocks of n coordinates
+    best, score, ratio = None, (0, -math.inf), -math.inf
+    for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=4):
+        w = np.repeat(np.array(w), n)
+        s, r = key(w)
+        if s > score:
+            best, score, ratio = w, s, r
+    if best is None:
+        return None, ratio
+    for _ in range(3):
+        improved = False
+        for i in range(k):
+            for f in (0.1, 0.3, 3.0, 10.0):
+                w = best.copy()
+                w[i] *= f
+                s, r = key(w)
+                if s[0] > score[0] or (s[0] == score[0] and s[1] > score[1] * (1 + 1e-6)):
+                    best, score, ratio, improved = w, s, r, True
+        if not improved:
+            break
+    return best, ratio
 
 
 def _is_linear(f: sp.Expr, xi) -> bool:
@@ -586,13 +628,19 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
         if ops > MAX_FIELD_OPS:
             raise Refused(f"the loop's field has {ops} operations (limit {MAX_FIELD_OPS})")
         hessians = FieldHessians(coords.xi, F)
-        weights, estimate = quadratic_part_weights(Af, hessians.at_zero(), region)
-        if weights is not None and estimate > 1:  # a float hint that the bound can reach the level
+        H0 = hessians.at_zero()
+        attempts, seen = [], []
+        for margin in QP_MARGINS:
+            if time.process_time() - cpu0 > seconds / 2:
+                break
+            weights, estimate = quadratic_part_weights(Af, H0, region, margin)
+            if weights is None or estimate <= 1 or any(np.array_equal(weights, w) for w in seen):
+                continue  # (estimate <= 1: a float hint that the bound cannot reach the level)
+            seen.append(weights)
             Q = quadratic_v(A, coords.xi, weights, why)
             c = level_inside(region, Q.P, Q.mu_min)
-            T = whitening(sp.Matrix(Q.P))
-            qp = QuadraticPart(hessians, sp.Matrix(Q.P), T, A).prove(c)
-            tried = {"quadratic_part": qp.detail}
+            qp = QuadraticPart(hessians, sp.Matrix(Q.P), A).prove(c)
+            attempts.append(f"W = diag{_weights_text(weights)}: {qp.detail}")
             if qp.holds:
                 steps.append(Step("V = x'Px positive definite", True, (
                     f"P rational (proposed by the float Lyapunov equation A'P + PA = -W, W = diag{_weights_text(weights)} "
@@ -602,14 +650,15 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
                 radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
                 evidence = {"coordinates": coords.meaning, "P": [[str(v) for v in row] for row in Q.P.tolist()],
                             "V": format_expr(Q.V), "level": str(c), "region": region.describe(names),
-                            "method": "quadratic part and Lagrange remainder (no box subdivision)",
-                            "whitening": "the bound is taken in u with x = T u, T = " + str(T.tolist()),
-                            "kappa": qp.kappa, "K": qp.K, "sublevel_hull": _hull_text(c, Q.P, names),
+                            "method": "quadratic part against a matrix bound of the Lagrange remainder (no box subdivision)",
+                            "level_max_hint": f"{qp.level_max:.4g} (float estimate with this box's Hessians)",
+                            "sublevel_hull": _hull_text(c, Q.P, names), "attempts": len(attempts),
                             "boxes": 0, "time_s": round(time.perf_counter() - t0, 2),
                             "ball_inside": f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"}
                 return RegionalProof(True, tuple(steps), c, 0, evidence)
+        tried = {"quadratic_part": attempts or ["no weights with an estimated margin"]}
     except Refused as exc:
-        tried = {"quadratic_part": str(exc)}
+        tried = {"quadratic_part": [str(exc)]}
     except Unsupported as exc:
         steps.append(Step("interval evaluation", None, str(exc)))
         return RegionalProof(None, tuple(steps))
@@ -646,6 +695,8 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
                 "sublevel_hull": _hull_text(c, Q.P, names),
                 "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2), **tried}
     steps.append(_sublevel_step(region, c, names))
+    if not ok and tried.get("quadratic_part"):
+        why = f"{why}; before it, the quadratic-part bound: {tried['quadratic_part'][-1]}"
     steps.append(Step("-V' > 0 on the sublevel set", True if ok else None, why))
     if not ok:
         return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)
