@@ -158,3 +158,13 @@ def test_unstable_pi2d_gains_never_pass(tmp_path):
     claim = next(c for c in spec.claims if c.kind == "energy_lyapunov")
     finding = lookup(claim.kind).check(spec.model, claim)
     assert finding.holds is None and "not Hurwitz" in finding.reason
+
+
+def test_only_degree_one_polynomials_skip_their_hessian():
+    # a component left out of the remainder must have a Hessian that is exactly zero
+    x, y = sp.symbols("x y", real=True)
+    linear = [3 * x - y, sp.sqrt(2) * x + sp.cos(1) * y]
+    other = [x * y, x**2, sp.sin(x), sp.exp(x), sp.sqrt(x), x / (1 + y**2), sp.Abs(x), 1 / x]
+    assert all(R._is_linear(f, (x, y)) for f in linear)
+    assert not any(R._is_linear(f, (x, y)) for f in other)
+    assert R.FieldHessians((x, y), sp.Matrix([3 * x - y, x * y])).nonlinear == [1]
