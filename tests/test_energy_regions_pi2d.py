@@ -40,6 +40,17 @@ def test_scalar_bound_is_sound_and_nearly_tight():
         assert not qp.prove(sp.Integer(c)).holds
 
 
+def test_bound_uses_the_hessian_on_the_whole_set_not_at_zero():
+    # x' = -x + x^3: the Hessian is 0 at the origin, so a bound read off at 0 would prove any level;
+    # -V' = 2x^2 (1 - x^2) > 0 only for |x| < 1. On the hull |x| <= sqrt(c) the Hessian is at most
+    # 6 sqrt(c): 2 - sqrt(c) 6 sqrt(c) > 0 for c < 1/3
+    x = sp.Symbol("x", real=True)
+    qp = _quadratic_part([-x + x**3], (x,), [[1]])
+    assert qp.prove(sp.Rational(3, 10)).holds
+    for c in (sp.Rational(7, 20), 1, 2):
+        assert not qp.prove(c).holds
+
+
 def test_bound_never_claims_more_than_the_true_decrease_region():
     # x' = -x + 3 y^2, y' = -y + x y with P = I: -V'/2 = x^2 + y^2 - 3 x y^2 - x y^2 = x^2 + y^2 - 4 x y^2;
     # at (x, y) = (t, t) this is 2 t^2 - 4 t^3 < 0 for t > 1/2, i.e. V = 2 t^2 > 1/2. By hand the
