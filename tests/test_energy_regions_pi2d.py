@@ -179,3 +179,28 @@ def test_only_degree_one_polynomials_skip_their_hessian():
     assert all(R._is_linear(f, (x, y)) for f in linear)
     assert not any(R._is_linear(f, (x, y)) for f in other)
     assert R.FieldHessians((x, y), sp.Matrix([3 * x - y, x * y])).nonlinear == [1]
+
+
+def test_dominating_matrix_bounds_every_member_of_the_interval_matrix():
+    # property: for random symmetric ball matrices H = Hm +- R (indefinite, some entries exactly 0,
+    # radii of several sizes), every symmetric member's quadratic form is bounded by Q's, both ways
+    from flint import arb
+
+    rng = np.random.default_rng(8)
+    for trial in range(30):
+        k = int(rng.integers(1, 7))
+        Hm = rng.normal(size=(k, k)) * 10.0 ** rng.integers(-3, 4)
+        Hm = (Hm + Hm.T) / 2
+        Hm[rng.uniform(size=(k, k)) < 0.3] = 0.0
+        Hm = np.triu(Hm) + np.triu(Hm, 1).T
+        Rd = np.abs(rng.normal(size=(k, k))) * 10.0 ** rng.integers(-6, 1)
+        Rd = (Rd + Rd.T) / 2
+        H = [[arb(float(Hm[a, b]), float(Rd[a, b])) for b in range(k)] for a in range(k)]
+        Q, why = R.dominating_matrix(H)
+        assert why is None
+        Qf = np.array([[float(x.upper()) for x in row] for row in Q])
+        for _ in range(50):
+            E = rng.uniform(-1, 1, (k, k)) * Rd
+            E = np.triu(E) + np.triu(E, 1).T  # a symmetric member of the ball matrix
+            x = rng.normal(size=k)
+            assert abs(x @ (Hm + E) @ x) <= x @ Qf @ x * (1 + 1e-9) + 1e-300

@@ -11,13 +11,16 @@ certificate is the quadratic V of the linearization, stated in the article's coo
 - pd_observer: ξ = (e, e', ê, ê'), e = ỹ = Bᵀ(q − q_d), the x of Prop. 8 (w = ê' − Ld(e − ê));
 - pi2d: ξ = (q̃, q', ϑ, v − u*), the x of Prop. 7 (qc = ϑ − B_f y, u* = g(q_d)).
 
-X = X0 + Mξ with M exact and invertible, ξ' = M⁻¹F(X0 + Mξ). P solves AᵀP + PA = −I for the
-float Jacobian A at 0 and is rounded to rationals: a float only *proposes* P; P ≻ 0 is exact
-(LDLᵀ over QQ) and every decrease is proven by arb interval arithmetic (``certify.smooth``'s
-prover), never sampled.
+X = X0 + Mξ with M exact and invertible, ξ' = M⁻¹F(X0 + Mξ). P solves AᵀP + PA = −diag(w) for the
+float Jacobian A at 0 (weights w chosen on floats) and is rounded to rationals: a float only
+*proposes* P; P ≻ 0 is exact (LDLᵀ over QQ) and every decrease is proven by arb interval
+arithmetic, never sampled.
 
 LAS on a region R (ball or box in ξ): c is the largest level with {V ≤ c} ⊆ R (exact:
-c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0}.
+c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0},
+proven first by ``QuadraticPart`` (−V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ: the exact quadratic part
+W = −(AᵀP + PA) against interval Hessians of the field on the hull of {V ≤ c}, Lagrange remainder;
+one positive-definiteness check, no subdivision), else by the box cover of ``certify.smooth``.
 
 UUB (Prop. 8 as stated: no gravity compensation, friction and load disturbance bounded): the
 nominal loop F0 (with u* and without the bounded terms) plus G(ξ)δ, G = (0, D⁻¹, 0, 0)-part,
@@ -388,6 +391,23 @@ def _definite_up_to(W: np.ndarray, S: np.ndarray) -> float:
     return math.inf if top <= 0 else 1.0 / top
 
 
+def dominating_matrix(H) -> tuple[list, str | None]:
+    """Q (balls) with |ξᵀHξ| ≤ ξᵀQξ for every ξ and every symmetric matrix H in the ball matrix
+    (H = Hm ± R): Q = |Hm| + diag(Σ_b R_ab), with |Hm| ∓ Hm ≻ 0 proven by interval LDLᵀ (|Hm| from a
+    float eigen-decomposition: it only proposes) and |ξᵀΔξ| ≤ Σ_ab R_ab |ξ_a||ξ_b| ≤ Σ_a ξ_a² Σ_b R_ab.
+    ([], reason) when the check fails."""
+    k = len(H)
+    mid = np.array([[float(x.mid()) for x in row] for row in H])
+    absf = _abs_matrix(mid)
+    mid_b = [[arb(H[a][b].mid()) for b in range(k)] for a in range(k)]
+    Qa = [[arb(float(absf[a, b])) for b in range(k)] for a in range(k)]
+    for sign in (1, -1):
+        if not interval_positive_definite([[Qa[a][b] - sign * mid_b[a][b] for b in range(k)] for a in range(k)]):
+            return [], "|Hm| -+ Hm > 0 could not be proven"
+    rows = [_up(float(sum((arb(H[a][b].rad()) for b in range(k)), arb(0)).upper())) for a in range(k)]
+    return [[Qa[a][b] + (arb(rows[a]) if a == b else arb(0)) for b in range(k)] for a in range(k)], None
+
+
 class QuadraticPart:
     """The near-origin bound of −V' for V = ξᵀPξ and ξ' = F(ξ), F(0) = 0, A = ∂F/∂ξ(0) (both exact).
 
@@ -425,19 +445,6 @@ class QuadraticPart:
     def hull(self, c: sp.Rational) -> tuple[float, ...]:
         return tuple(_up(float((_fq_ball(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
 
-    def _dominating(self, H) -> tuple[list, str | None]:
-        """Q_j ≽ |every matrix in the ball matrix H| as balls, or a reason."""
-        k = self.k
-        mid = np.array([[float(x.mid()) for x in row] for row in H])
-        absf = _abs_matrix(mid)
-        mid_b = [[arb(H[a][b].mid()) for b in range(k)] for a in range(k)]
-        Qa = [[arb(float(absf[a, b])) for b in range(k)] for a in range(k)]
-        for sign in (1, -1):
-            if not interval_positive_definite([[Qa[a][b] - sign * mid_b[a][b] for b in range(k)] for a in range(k)]):
-                return [], "|Hm| -+ Hm > 0 could not be proven"
-        rows = [_up(float(sum((arb(H[a][b].rad()) for b in range(k)), arb(0)).upper())) for a in range(k)]
-        return [[Qa[a][b] + (arb(rows[a]) if a == b else arb(0)) for b in range(k)] for a in range(k)], None
-
     def prove(self, c: sp.Rational) -> QuadraticPartProof:
         from flint import ctx
 
@@ -449,7 +456,7 @@ class QuadraticPart:
         try:
             S = [[arb(0)] * k for _ in range(k)]
             for j, h in H.items():
-                Q, why = self._dominating(h)
+                Q, why = dominating_matrix(h)
                 if why:
                     return QuadraticPartProof(False, f"component {j + 1}: {why}", 0.0)
                 S = [[S[a][b] + self.root_pjj[j] * Q[a][b] for b in range(k)] for a in range(k)]
