@@ -204,3 +204,26 @@ def test_dominating_matrix_bounds_every_member_of_the_interval_matrix():
             E = np.triu(E) + np.triu(E, 1).T  # a symmetric member of the ball matrix
             x = rng.normal(size=k)
             assert abs(x @ (Hm + E) @ x) <= x @ Qf @ x * (1 + 1e-9) + 1e-300
+
+
+def test_trajectories_from_the_level_set_stay_inside_it(shipped):
+    # invariance of {V <= c} on the hand loop (scipy integration: it can only confirm, never prove):
+    # from points on V = c, V(x(t)) decreases and the state never leaves the box of the claim
+    from scipy.integrate import solve_ivp
+
+    _, finding = shipped
+    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in finding.evidence["P"]]), dtype=float)
+    c = float(sp.Rational(finding.evidence["level"]))
+    h = np.array([0.2, 0.2, 4, 12, 16, 12, 1.5, 1.5])
+    L = np.linalg.cholesky(P)
+    rng = np.random.default_rng(4)
+    for _ in range(8):
+        u = rng.normal(size=8)
+        x0 = np.linalg.solve(L.T, u / np.linalg.norm(u) * math.sqrt(c) * (1 - 1e-6))
+        sol = solve_ivp(lambda t, x: _pelican_pi2d(x[None, :])[0], (0, 3), x0, method="LSODA",
+                        rtol=1e-9, atol=1e-12, dense_output=True)
+        assert sol.success
+        xs = sol.sol(np.linspace(0, 3, 400)).T
+        V = np.einsum("ni,ij,nj->n", xs, P, xs)
+        assert V.max() <= c * (1 + 1e-6) and V[-1] < V[0]
+        assert (np.abs(xs) <= h).all()
