@@ -11,13 +11,16 @@ certificate is the quadratic V of the linearization, stated in the article's coo
 - pd_observer: ξ = (e, e', ê, ê'), e = ỹ = Bᵀ(q − q_d), the x of Prop. 8 (w = ê' − Ld(e − ê));
 - pi2d: ξ = (q̃, q', ϑ, v − u*), the x of Prop. 7 (qc = ϑ − B_f y, u* = g(q_d)).
 
-X = X0 + Mξ with M exact and invertible, ξ' = M⁻¹F(X0 + Mξ). P solves AᵀP + PA = −I for the
-float Jacobian A at 0 and is rounded to rationals: a float only *proposes* P; P ≻ 0 is exact
-(LDLᵀ over QQ) and every decrease is proven by arb interval arithmetic (``certify.smooth``'s
-prover), never sampled.
+X = X0 + Mξ with M exact and invertible, ξ' = M⁻¹F(X0 + Mξ). P solves AᵀP + PA = −diag(w) for the
+float Jacobian A at 0 (weights w chosen on floats) and is rounded to rationals: a float only
+*proposes* P; P ≻ 0 is exact (LDLᵀ over QQ) and every decrease is proven by arb interval
+arithmetic, never sampled.
 
 LAS on a region R (ball or box in ξ): c is the largest level with {V ≤ c} ⊆ R (exact:
-c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0}.
+c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0},
+proven first by ``QuadraticPart`` (−V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ: the exact quadratic part
+W = −(AᵀP + PA) against interval Hessians of the field on the hull of {V ≤ c}, Lagrange remainder;
+one positive-definiteness check, no subdivision), else by the box cover of ``certify.smooth``.
 
 UUB (Prop. 8 as stated: no gravity compensation, friction and load disturbance bounded): the
 nominal loop F0 (with u* and without the bounded terms) plus G(ξ)δ, G = (0, D⁻¹, 0, 0)-part,
@@ -37,12 +40,12 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from flint import arb, fmpq
+from flint import arb, arb_mat, fmpq
 
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.printer import format_expr
 from nlverify.theory.balls import ArbEvaluator, Unsupported
-from nlverify.theory.bounds import _balls, _down, _up
+from nlverify.theory.bounds import _balls, _down, _up, interval_positive_definite
 from nlverify.theory.energy import Region, Step, _cover
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 from nlverify.theory.linearized_certificate import _positive_definite
@@ -322,6 +325,241 @@ def _weights_text(w) -> str:
     return "(" + ", ".join(f"{x:g}" for x in w) + ")" if w is not None else "(1, ..., 1)"
 
 
+# -- near the origin: the exact quadratic part against a matrix bound of the remainder -----------
+@dataclass(frozen=True)
+class QuadraticPartProof:
+    """−V' > 0 on {0 < V ≤ c} from −V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ (see ``QuadraticPart``)."""
+
+    holds: bool
+    detail: str
+    level_max: float  # a float hint: the level at which the matrix would stop being definite (this box)
+
+
+def _fq_ball(x) -> arb:
+    q = _fq(x)
+    return arb(q.p) / arb(q.q)
+
+
+class FieldHessians:
+    """Interval Hessians ∇²F_j over a box in ξ, for the components of ξ' = F(ξ) that are not linear
+    (compiled once, by the exact forward-mode rules of ``theory.balls``; the linear components'
+    Hessians are exactly 0 and are left out)."""
+
+    def __init__(self, xi, F: sp.Matrix) -> None:
+        from nlverify.theory.balls import TaylorArbEvaluator
+
+        self.xi, self.k = tuple(xi), len(xi)
+        self.nonlinear = [j for j, f in enumerate(F) if not _is_linear(f, self.xi)]
+        self.eval = {j: TaylorArbEvaluator(F[j], self.xi, order=2) for j in self.nonlinear}
+
+    def at(self, box) -> dict | None:
+        """{j: Hessian rows (balls)} enclosing ∇²F_j on the box; None when an entry is not finite."""
+        balls = [arb(lo).union(arb(hi)) for lo, hi in box]
+        H = {j: ev.at(balls)[2] for j, ev in self.eval.items()}
+        if not all(x.is_finite() for h in H.values() for row in h for x in row):
+            return None
+        return H
+
+    def at_zero(self) -> dict[int, np.ndarray]:
+        """Float Hessians at 0: for choosing the weights only (a hint, never a proof)."""
+        H = self.at(tuple((0.0, 0.0) for _ in range(self.k))) or {}
+        return {j: np.array([[float(x.mid()) for x in row] for row in h]) for j, h in H.items()}
+
+
+def _abs_matrix(M: np.ndarray) -> np.ndarray:
+    """|M| = V|Λ|Vᵀ for a symmetric float matrix, plus a small multiple of I (so that |M| ∓ M is
+    positive definite with a margin the interval check can see)."""
+    M = (M + M.T) / 2
+    ev, vec = np.linalg.eigh(M)
+    scale = float(np.abs(ev).max()) if ev.size else 0.0
+    out = vec @ np.diag(np.abs(ev)) @ vec.T + (1e-9 * scale + 1e-300) * np.eye(M.shape[0])
+    return (out + out.T) / 2  # exactly symmetric (float addition commutes): its quadratic form is the matrix
+
+
+def _quadratic_part_matrix(A: np.ndarray, P: np.ndarray, H0: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Floats: W = −(AᵀP + PA) and S = Σ_j √P_jj |H_j| (the bound's two matrices, for hints)."""
+    W = -(A.T @ P + P @ A)
+    S = sum((math.sqrt(P[j, j]) * _abs_matrix(h) for j, h in H0.items()), np.zeros_like(P))
+    return (W + W.T) / 2, S
+
+
+def _definite_up_to(W: np.ndarray, S: np.ndarray) -> float:
+    """The largest t with W − t S ≻ 0 (floats; W ≻ 0 assumed, inf when S = 0)."""
+    L = np.linalg.cholesky(W)
+    Li = np.linalg.inv(L)
+    top = float(np.linalg.eigvalsh(Li @ S @ Li.T).max())
+    return math.inf if top <= 0 else 1.0 / top
+
+
+def dominating_matrix(H) -> tuple[list, str | None]:
+    """Q (balls) with |ξᵀHξ| ≤ ξᵀQξ for every ξ and every symmetric matrix H in the ball matrix
+    (H = Hm ± R): Q = |Hm| + diag(Σ_b R_ab), with |Hm| ∓ Hm ≻ 0 proven by interval LDLᵀ (|Hm| from a
+    float eigen-decomposition: it only proposes) and |ξᵀΔξ| ≤ Σ_ab R_ab |ξ_a||ξ_b| ≤ Σ_a ξ_a² Σ_b R_ab.
+    ([], reason) when the check fails."""
+    k = len(H)
+    mid = np.array([[float(x.mid()) for x in row] for row in H])
+    absf = _abs_matrix(mid)
+    mid_b = [[arb(H[a][b].mid()) for b in range(k)] for a in range(k)]
+    Qa = [[arb(float(absf[a, b])) for b in range(k)] for a in range(k)]
+    for sign in (1, -1):
+        if not interval_positive_definite([[Qa[a][b] - sign * mid_b[a][b] for b in range(k)] for a in range(k)]):
+            return [], "|Hm| -+ Hm > 0 could not be proven"
+    rows = [_up(float(sum((arb(H[a][b].rad()) for b in range(k)), arb(0)).upper())) for a in range(k)]
+    return [[Qa[a][b] + (arb(rows[a]) if a == b else arb(0)) for b in range(k)] for a in range(k)], None
+
+
+class QuadraticPart:
+    """The near-origin bound of −V' for V = ξᵀPξ and ξ' = F(ξ), F(0) = 0, A = ∂F/∂ξ(0) (both exact).
+
+    −V' = ξᵀWξ − 2ξᵀP N(ξ), W = −(AᵀP + PA), N = F − Aξ. For a component N_j that is not linear,
+    N_j(0) = 0 and ∇N_j(0) = 0 exactly, so N_j(ξ) = ½ ξᵀ∇²F_j(ζ_j)ξ with ζ_j on the segment [0, ξ]
+    (Taylor, Lagrange remainder); {V ≤ c} is convex, so ζ_j lies in its box hull B, where the
+    interval Hessian H_j = Hm_j ± R_j is taken. Then, on {V ≤ c}:
+    (i)   |ξᵀ∇²F_j(ζ_j)ξ| ≤ ξᵀQ_jξ, Q_j = |Hm_j| + diag(Σ_b (R_j)_ab): |ξᵀHm_jξ| ≤ ξᵀ|Hm_j|ξ (|Hm_j| ∓ Hm_j ≻ 0,
+          interval LDLᵀ) and |ξᵀΔξ| ≤ Σ_ab R_ab |ξ_a||ξ_b| ≤ Σ_a ξ_a² Σ_b R_ab (2|ξ_a ξ_b| ≤ ξ_a² + ξ_b²);
+    (ii)  |(Pξ)_j| ≤ √(P_jj) √V ≤ √(P_jj c) (Cauchy–Schwarz in the inner product of P);
+    so −V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ, and −V' > 0 on {V ≤ c} \\ {0} when that matrix is positive
+    definite (interval LDLᵀ). The comparison is a matrix one: the remainder is weighed against W
+    direction by direction (where W is large, a large remainder is harmless), which a bound
+    κV − K‖ξ‖³ throws away. No box is subdivided: one interval Hessian per nonlinear component.
+    """
+
+    PREC = 212  # bits for the interval LDLᵀ of ill-conditioned matrices (P's condition number ~ 1e5)
+
+    def __init__(self, hessians: FieldHessians, P: sp.Matrix, A: sp.Matrix) -> None:
+        from flint import ctx
+
+        from nlverify.theory.balls import ball_matrix
+
+        self.hessians, self.k = hessians, hessians.k
+        self.P = sp.Matrix(P)
+        self.Pinv = self.P.inv()
+        old, ctx.prec = ctx.prec, self.PREC
+        try:
+            self.W = ball_matrix(-(A.T * self.P + self.P * A))
+            self.root_pjj = {j: _fq_ball(self.P[j, j]).sqrt() for j in hessians.nonlinear}
+        finally:
+            ctx.prec = old
+        self.Wf = np.array([[float(x.mid()) for x in row] for row in self.W])
+
+    def hull(self, c: sp.Rational) -> tuple[float, ...]:
+        return tuple(_up(float((_fq_ball(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
+
+    def prove(self, c: sp.Rational) -> QuadraticPartProof:
+        from flint import ctx
+
+        H = self.hessians.at(tuple((-h, h) for h in self.hull(c)))
+        if H is None:
+            return QuadraticPartProof(False, "the field's Hessian is not bounded on the box hull of the sublevel set", 0.0)
+        k = self.k
+        old, ctx.prec = ctx.prec, self.PREC
+        try:
+            S = [[arb(0)] * k for _ in range(k)]
+            for j, h in H.items():
+                Q, why = dominating_matrix(h)
+                if why:
+                    return QuadraticPartProof(False, f"component {j + 1}: {why}", 0.0)
+                S = [[S[a][b] + self.root_pjj[j] * Q[a][b] for b in range(k)] for a in range(k)]
+            root_c = _fq_ball(c).sqrt()
+            M = [[self.W[a][b] - root_c * S[a][b] for b in range(k)] for a in range(k)]
+            holds = interval_positive_definite(M)
+        finally:
+            ctx.prec = old
+        Sf = np.array([[float(x.mid()) for x in row] for row in S])
+        try:
+            t = _definite_up_to(self.Wf, Sf)
+            level_max = t * t
+        except np.linalg.LinAlgError:
+            level_max = 0.0
+        if holds:
+            return QuadraticPartProof(True, (
+                f"-V' >= x'(W - sqrt(c) sum_j sqrt(P_jj) Q_j)x and that matrix is positive definite (interval LDL') "
+                f"for c = {c}: W = -(A'P + PA) the exact quadratic part, Q_j >= |Hessian of F_j| on the box hull of "
+                f"{{V <= {c}}} (Lagrange remainder of the {len(H)} nonlinear components: {', '.join(str(j + 1) for j in H)}); "
+                "no box subdivision"), level_max)
+        return QuadraticPartProof(False, (
+            f"W - sqrt(c) sum_j sqrt(P_jj) Q_j is not proven positive definite at c = {float(c):.4g} (with this "
+            f"box's Hessians it stays definite up to about V = {level_max:.4g})"), level_max)
+
+
+def quadratic_part_estimate(A: np.ndarray, H0: dict[int, np.ndarray], weights, region: Region) -> tuple[float, float]:
+    """Float estimates (hints) for the quadratic-part bound with these weights: c_max / c (c_max
+    from the Hessians at 0, which only grow on a box; c the level the region allows) and how much
+    of the region {V ≤ c} fills: for a ball the radius √(c / λ_max(P)) of the Euclidean ball inside
+    it, for a box the smallest fraction √(c (P⁻¹)_ii) / h_i of a half-width it reaches; (−inf, 0)
+    when unusable."""
+    try:
+        P = float_lyapunov(A, weights)
+        ev = np.linalg.eigvalsh(P)
+        if ev.min() <= 0:
+            return -math.inf, 0.0
+        W, S = _quadratic_part_matrix(A, P, H0)
+        t = _definite_up_to(W, S)
+        if region.kind == "ball":
+            c = ev.min() * region.size[0] ** 2
+            shape = math.sqrt(c / ev.max())
+        else:
+            Pinv = np.linalg.inv(P)
+            c = min(h * h / Pinv[i, i] for i, h in enumerate(region.size))
+            shape = min(math.sqrt(c * Pinv[i, i]) / h for i, h in enumerate(region.size))
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+        return -math.inf, 0.0
+    if c <= 0:
+        return -math.inf, 0.0
+    return t * t / c, shape
+
+
+# The Hessians on the hull box exceed those at 0 (velocities and angles range over the box): the
+# weights are tried with an estimated margin of 4, then 16, then the largest margin found
+QP_MARGINS = (4.0, 16.0, math.inf)
+
+
+def quadratic_part_weights(A: np.ndarray, H0: dict[int, np.ndarray], region: Region, margin: float = 4.0):
+    """Weights W = diag(w) for AᵀP + PA = −W (floats: a hint only; the proof decides): among those
+    with an estimated c_max / c ≥ margin, the one whose {V ≤ c} fills the region best (see
+    ``quadratic_part_estimate``: the sublevel set is the proven region of attraction); without
+    any, the largest c_max / c. Block weights from {0.01, ..., 100}⁴, then a coordinate-wise
+    refinement. Returns (weights or None, the estimated c_max / c)."""
+    import itertools
+
+    def key(w):
+        ratio, fill = quadratic_part_estimate(A, H0, w, region)
+        return ((1, fill) if ratio >= margin else (0, ratio)), ratio
+
+    k = A.shape[0]
+    n = k // 4  # the article's x has four blocks of n coordinates
+    best, score, ratio = None, (0, -math.inf), -math.inf
+    for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=4):
+        w = np.repeat(np.array(w), n)
+        s, r = key(w)
+        if s > score:
+            best, score, ratio = w, s, r
+    if best is None:
+        return None, ratio
+    for _ in range(3):
+        improved = False
+        for i in range(k):
+            for f in (0.1, 0.3, 3.0, 10.0):
+                w = best.copy()
+                w[i] *= f
+                s, r = key(w)
+                if s[0] > score[0] or (s[0] == score[0] and s[1] > score[1] * (1 + 1e-6)):
+                    best, score, ratio, improved = w, s, r, True
+        if not improved:
+            break
+    return best, ratio
+
+
+def _is_linear(f: sp.Expr, xi) -> bool:
+    """f is a polynomial of degree ≤ 1 in ξ with number coefficients, so its Hessian is exactly 0
+    (an exact structural test; False when unsure, which only costs an interval Hessian)."""
+    try:
+        poly = sp.Poly(sp.expand(f), *xi)
+    except sp.PolynomialError:
+        return False
+    return poly.total_degree() <= 1 and not any(c.free_symbols for c in poly.coeffs())
+
+
 # -- LAS on a region ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class RegionalProof:
@@ -346,11 +584,31 @@ def level_inside(region: Region, P: sp.Matrix, mu_min: sp.Rational) -> sp.Ration
     return sp.Rational(int(sp.floor(c * scale)), scale)
 
 
+def _sublevel_step(region: Region, c: sp.Rational, names) -> Step:
+    return Step("sublevel set inside the region", True,
+                f"{{V <= {c}}} ⊆ {region.describe(names)} (exact: " +
+                ("c = mu r^2, mu <= lambda_min(P) by exact LDL')" if region.kind == "ball"
+                 else "c = min h_i^2 / (P^-1)_ii, the ellipsoid's box hull)"))
+
+
+def _hull_text(c: sp.Rational, P: sp.Matrix, names) -> str:
+    """The per-coordinate extent of {V <= c}: |x_i| <= √(c (P⁻¹)_ii) (rounded up)."""
+    Pinv = sp.Matrix(P).inv()
+    return ", ".join(f"|{nm}| <= {_up(float(_fq_ball(c * Pinv[i, i]).sqrt().upper())):.4g}"
+                     for i, nm in enumerate(names))
+
+
 def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds: float = 20.0) -> RegionalProof:
-    """LAS of a pd_observer / pi2d loop on ``region`` (in the article's coordinates ξ)."""
+    """LAS of a pd_observer / pi2d loop on ``region`` (in the article's coordinates ξ).
+
+    First the quadratic-part bound (``QuadraticPart``: κV against a Lagrange remainder, one interval
+    Hessian per field component, no subdivision), with weights chosen for it; when it does not
+    reach the region's level, the box cover of ``certify.smooth`` (interval Hessian of −V' near 0,
+    lower bounds of −V' elsewhere) with weights chosen for that. ``seconds`` is CPU time.
+    """
     from nlverify.certify.smooth import _Prover
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     steps: list[Step] = []
     el = model.plant.structure
     if any(sp.Matrix(el.F).has(f) for f in (sp.sign, sp.Abs, sp.Heaviside)):
@@ -363,41 +621,89 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
         F = transformed_field(model, coords)
         A = jacobian_at_zero(F, coords.xi)
         why = hurwitz_or_refuse(A)
-        screen = FloatScreen(coords.xi, F, None, 0.0, 0.0, (), np.array(A.evalf(30), dtype=float))
+    except Refused as exc:
+        steps.append(Step("quadratic V of the linearization", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
+    Af = np.array(A.evalf(30), dtype=float)
+    names = list(coords.names)
+    steps.append(Step("set-point is an equilibrium; linearization Hurwitz", True,
+                      f"F(X0) = 0 (exact); A = dF/dx(0): {why}"))
+    tried: dict = {}
+    # 1. the quadratic-part bound: cheap, and near 0 it is what the box cover struggles with
+    try:
+        ops = int(sp.count_ops(F))
+        if ops > MAX_FIELD_OPS:
+            raise Refused(f"the loop's field has {ops} operations (limit {MAX_FIELD_OPS})")
+        hessians = FieldHessians(coords.xi, F)
+        H0 = hessians.at_zero()
+        attempts, seen = [], []
+        for margin in QP_MARGINS:
+            if time.process_time() - cpu0 > seconds / 2:
+                break
+            weights, estimate = quadratic_part_weights(Af, H0, region, margin)
+            if weights is None or estimate <= 1 or any(np.array_equal(weights, w) for w in seen):
+                continue  # (estimate <= 1: a float hint that the bound cannot reach the level)
+            seen.append(weights)
+            Q = quadratic_v(A, coords.xi, weights, why)
+            c = level_inside(region, Q.P, Q.mu_min)
+            qp = QuadraticPart(hessians, sp.Matrix(Q.P), A).prove(c)
+            attempts.append(f"W = diag{_weights_text(weights)}: {qp.detail}")
+            if qp.holds:
+                steps.append(Step("V = x'Px positive definite", True, (
+                    f"P rational (proposed by the float Lyapunov equation A'P + PA = -W, W = diag{_weights_text(weights)} "
+                    f"chosen for the quadratic-part bound on float estimates, rounded); {Q.pd}")))
+                steps.append(_sublevel_step(region, c, names))
+                steps.append(Step("-V' > 0 on the sublevel set", True, qp.detail))
+                radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
+                evidence = {"coordinates": coords.meaning, "P": [[str(v) for v in row] for row in Q.P.tolist()],
+                            "V": format_expr(Q.V), "level": str(c), "region": region.describe(names),
+                            "method": "quadratic part against a matrix bound of the Lagrange remainder (no box subdivision)",
+                            "level_max_hint": f"{qp.level_max:.4g} (float estimate with this box's Hessians)",
+                            "sublevel_hull": _hull_text(c, Q.P, names), "attempts": len(attempts),
+                            "boxes": 0, "time_s": round(time.perf_counter() - t0, 2),
+                            "ball_inside": f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"}
+                return RegionalProof(True, tuple(steps), c, 0, evidence)
+        tried = {"quadratic_part": attempts or ["no weights with an estimated margin"]}
+    except Refused as exc:
+        tried = {"quadratic_part": [str(exc)]}
+    except Unsupported as exc:
+        steps.append(Step("interval evaluation", None, str(exc)))
+        return RegionalProof(None, tuple(steps))
+    # 2. the box cover
+    try:
+        screen = FloatScreen(coords.xi, F, None, 0.0, 0.0, (), Af)
         weights, _ = screen.best_las(region)
         Q = quadratic_v(A, coords.xi, weights, why)
     except Refused as exc:
         steps.append(Step("quadratic V of the linearization", None, str(exc)))
-        return RegionalProof(None, tuple(steps))
-    xi = sp.Matrix(coords.xi)
-    steps.append(Step("set-point is an equilibrium; linearization Hurwitz", True,
-                      f"F(X0) = 0 (exact); A = dF/dx(0): {Q.hurwitz}"))
+        return RegionalProof(None, tuple(steps), evidence=tried)
     steps.append(Step("V = x'Px positive definite", True, f"P rational (proposed by the float Lyapunov equation "
                       f"A'P + PA = -W, W = diag{_weights_text(weights)} chosen on float samples, rounded); {Q.pd}"))
     c = level_inside(region, Q.P, Q.mu_min)
-    names = list(coords.names)
     try:
         # the proof runs in whitened coordinates u (x = T u, T'PT ~ I): same V, same level c
         wh = whiten(coords.xi, F, None, sp.Matrix(Q.P), A, ())
         size_guard(wh)
         u = sp.Matrix(wh.u)
         minus_vdot = -2 * (u.T * (wh.P * wh.F0))[0]  # product form: compiled as is, no expansion
-        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, seconds)
+        left = max(seconds - (time.process_time() - cpu0), 0.1)
+        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, left)
     except Refused as exc:
         steps.append(Step("interval proof set-up", None, str(exc)))
-        return RegionalProof(None, tuple(steps))
+        return RegionalProof(None, tuple(steps), evidence=tried)
     except Unsupported as exc:
         steps.append(Step("interval evaluation", None, str(exc)))
-        return RegionalProof(None, tuple(steps))
+        return RegionalProof(None, tuple(steps), evidence=tried)
     ok, why = prover.prove(c)
     evidence = {"coordinates": coords.meaning, "P": [[str(v) for v in row] for row in Q.P.tolist()],
                 "V": format_expr(Q.V), "level": str(c), "region": region.describe(names),
+                "method": "box cover (interval Hessian of -V' near 0, lower bounds of -V' elsewhere)",
                 "whitening": "the interval proof runs in u with x = T u, T = " + str(wh.T.tolist()),
-                "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2)}
-    steps.append(Step("sublevel set inside the region", True,
-                      f"{{V <= {c}}} ⊆ {region.describe(names)} (exact: " +
-                      ("c = mu r^2, mu <= lambda_min(P) by exact LDL')" if region.kind == "ball"
-                       else "c = min h_i^2 / (P^-1)_ii, the ellipsoid's box hull)")))
+                "sublevel_hull": _hull_text(c, Q.P, names),
+                "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2), **tried}
+    steps.append(_sublevel_step(region, c, names))
+    if not ok and tried.get("quadratic_part"):
+        why = f"{why}; before it, the quadratic-part bound: {tried['quadratic_part'][-1]}"
     steps.append(Step("-V' > 0 on the sublevel set", True if ok else None, why))
     if not ok:
         return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)
