@@ -554,3 +554,28 @@ def test_singular_integral_is_inverted_into_a_coordinate():
     S1 = r.output[0]
     assert zero(sp.diff(S1, x1) * (2 * sp.cos(x1) - 2) + sp.diff(S1, x2))   # L_g S1 = 0
     assert sp.diff(S1, x1).subs({x1: 0, x2: 0}) != 0
+
+
+def test_euler_lagrange_plants_take_the_linearization_claims():
+    # the Pelican arm with y = q: y'' = D(q)^-1 (u - C q' - g), so the vector relative degree is
+    # (2, 2) and the decoupling matrix is D(q)^-1 (inverted here by sympy, from the spec's D)
+    import sympy as sp
+
+    from nlverify.claims.registry import lookup
+    from nlverify.spec.loader import load_spec
+
+    spec = load_spec("specs/pelican-computed-torque.toml")
+    claim = next(c for c in spec.claims if c.id == "io-linearizable")
+    f = lookup(claim.kind).check(spec.model, claim)
+    assert f.holds is True and f.evidence["vector_relative_degree"] == [2, 2]
+    el = spec.model.plant.structure
+    Dinv = spec.model.numeric(sp.Matrix(el.D)).inv()
+    from nlverify.spec.expr import parse_expression  # the evidence is spec text: read it back safely
+    names = {s.name: s for s in list(spec.model.plant.states) + list(spec.model.parameters)}
+    got = sp.Matrix([[parse_expression(e, names) for e in row] for row in f.evidence["decoupling_matrix"]])
+    assert all(sp.simplify(spec.model.numeric(got[i, j]) - Dinv[i, j]) == 0 for i in range(2) for j in range(2))
+    # Example 1 written as an EL plant: feedback linearizable, link angle of relative degree 4
+    spec = load_spec("specs/flexible-joint-dirty-derivative.toml")
+    for cid, expected in (("linearizable", True), ("link-angle-degree", True)):
+        claim = next(c for c in spec.claims if c.id == cid)
+        assert lookup(claim.kind).check(spec.model, claim).holds is expected

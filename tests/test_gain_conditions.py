@@ -196,3 +196,40 @@ def test_normalized_pid_linearization_against_routh(tmp_path):
     stable, unstable = les(80), les(100)
     assert stable.holds is True and "differentiability" in stable.evidence
     assert unstable.holds is False
+
+
+_SPRINGS = """
+[design]
+name = "springs"
+[parameters]
+k1 = 30
+k2 = K2
+[plant]
+kind = "euler_lagrange"
+coordinates = ["q1", "q2"]
+inertia = [[2, 0], [0, 1]]
+potential = "k1*q1**2/2 + k2*(q2 - q1)**2/2"
+[controller]
+kind = "pid"
+kp = KP
+kd = [10, 6]
+ki = [20, 10]
+q_d = [0.1, 0.3]
+[[claims]]
+id = "gains"
+kind = "gain_conditions"
+"""
+
+
+def test_kp_against_a_constant_stiffness_is_decided_exactly_at_the_boundary(tmp_path):
+    # H = [[k1 + k2, -k2], [-k2, k2]]: k2 = 20 gives eigenvalues 35 -+ 25, so k_g = 60 exactly;
+    # k2 = 15 gives 30 -+ 15 sqrt(2), k_g = 51.2132034...
+    cases = [("20", "[60, 60]", False), ("20", "[60.0001, 60.0001]", True), ("20", "[59.9999, 61]", False),
+             ("15", "[51.2132, 60]", False), ("15", "[51.2133, 60]", True)]
+    for k2, kp, expected in cases:
+        path = tmp_path / "springs.toml"
+        path.write_text(_SPRINGS.replace("K2", k2).replace("KP", kp))
+        f = _finding_claim(path, "gains")
+        cond = f.evidence["conditions"]["Kp > k_g I"]
+        assert cond["holds"] is expected, (k2, kp, cond)
+        assert cond.get("decided") == "exactly"

@@ -302,8 +302,11 @@ def _check_regional(model: Model, opts) -> Finding:
     evidence.update({"steps": _steps(proof.steps), **proof.evidence})
     if not proof.holds:
         failed = [s for s in proof.steps if s.holds is not True]
+        too_big = any("operations (limit" in (s.detail or "") for s in failed)
+        hint = (" (the loop is too large for this engine whatever the region: claim local_exponential_stability, "
+                "or certify a smaller model)" if too_big else " (try a smaller region)")
         return Finding(None, "the regional certificate could not be completed", evidence,
-                       "; ".join(f"{s.name}: {s.detail}" for s in failed) + " (try a smaller region)")
+                       "; ".join(f"{s.name}: {s.detail}" for s in failed) + hint)
     return Finding(True, f"locally asymptotically stable (the loop of {prop}): quadratic V of the linearization, -V' > 0 "
                    f"on {{V <= {proof.level}}} ⊆ {proof.evidence['region']} (interval arithmetic); "
                    f"{proof.evidence['ball_inside']}", evidence)

@@ -25,7 +25,7 @@ from nlverify.theory.feedback_linearization import (
 )
 from nlverify.theory.lie import tidy
 
-_PLANTS = ("control_affine", "lti")
+_PLANTS = ("control_affine", "lti", "euler_lagrange")
 _FACTOR_TERMS_OPS = 60  # pull out common factors for the reader only in expressions this small
 
 

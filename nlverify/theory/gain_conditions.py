@@ -136,8 +136,8 @@ def _scaled_identity_gap(name: str, M: sp.MatrixBase, lower: float, sampled: flo
     if sampled is not None and exact_positive_definite(M - sp.Rational(sampled) * sp.eye(M.rows)) is False:
         return Condition(name, False, f"{name}: lambda_min = {margin + lower:.6g} is not above {what} "
                          f"(the true value is at least {sampled:.6g}; margin {margin:.4g})", margin=margin, evidence=ev)
-    return Condition(name, None, f"{name}: between the sampled value {sampled} and the sound bound {lower:.6g}; "
-                     "tighten the bound (claim option tolerance)", margin=margin, evidence=ev)
+    return Condition(name, None, f"{name}: between the sampled value {sampled} and the sound bound {lower:.6g}: "
+                     "the gains sit too close to the threshold to decide with these bounds", margin=margin, evidence=ev)
 
 
 # -- linearization along a ray of gains ---------------------------------------------------------
@@ -307,15 +307,44 @@ def _below(sampled: float) -> float:
     return sampled - 1e-9 * max(1.0, abs(sampled))
 
 
-def _kg_condition(k: Mapping, bounds: Mapping[str, Bound], factor=1, offset=0, label="Kp > k_g I") -> Condition:
+def _kg_condition(k: Mapping, bounds: Mapping[str, Bound], factor=1, offset=0, label="Kp > k_g I",
+                  hessian: sp.Matrix | None = None) -> Condition:
     kg = bounds["k_g"]
+    what = "k_g" if factor == 1 else "4 k_g + 1"
+    exact = _kg_exact(k["kp_effective"], hessian, factor, offset, label, what)
+    if exact is not None:
+        return exact
     if kg.value is None:
         return Condition(label, None, f"{label}: no sound k_g ({kg.reason})")
     lower = float(np.nextafter(factor * kg.value + offset, np.inf))
     sampled = None if kg.best_sample is None else _below(factor * kg.best_sample + offset)
-    what = "k_g" if factor == 1 else "4 k_g + 1"
     # the stiffness the plant feels is B Kp B' (the law acts on y = B'q, the torque is B u)
     return _scaled_identity_gap(label, k["kp_effective"], lower, sampled, what)
+
+
+def _kg_exact(M: sp.Matrix, H: sp.Matrix | None, factor, offset, label: str, what: str) -> Condition | None:
+    """M ≻ (factor·k_g + offset) I decided exactly when ∂²V/∂q² = H is a constant rational matrix
+    (springs, no gravity) and M is diagonal: then the tightest k_g is ρ(H), and with
+    r = (λ_min(M) − offset)/factor rational, ρ(H) < r ⇔ rI − H ≻ 0 and rI + H ≻ 0 (exact LDLᵀ).
+    At the boundary (Kp = k_g I exactly) a bound and a sample can never decide; this can."""
+    if H is None or not all(e.is_Rational for e in H) or not _is_diagonal(M) or not all(e.is_Rational for e in M):
+        return None
+    lam = min(M[i, i] for i in range(M.rows))
+    r = (lam - offset) / factor
+    n = H.rows
+    holds = r > 0 and exact_positive_definite(r * sp.eye(n) - H) is True and exact_positive_definite(r * sp.eye(n) + H) is True
+    margin = _min_eig(M) - (factor * float(max(abs(v) for v in np.linalg.eigvalsh(np.array(H.evalf(), dtype=float)))) + offset)
+    ev = {"hessian_of_V": f"constant: k_g = spectral radius of {format_matrix(H)}", "decided": "exactly"}
+    if holds:
+        return Condition(label, True, f"{label}: lambda_min(Kp) = {float(lam):g} > {what} (exact: the potential's "
+                         f"Hessian is constant, rI -+ H > 0 for r = {r})", margin=margin, evidence=ev)
+    return Condition(label, False, f"{label}: lambda_min(Kp) = {float(lam):g} is not above {what} (exact: the "
+                     f"potential's Hessian is constant and its spectral radius is at least {r})", margin=margin,
+                     evidence=ev)
+
+
+def _potential_hessian(model: Model, el: ELData) -> sp.Matrix:
+    return sp.Matrix(model.numeric(sp.hessian(el.V, el.q)))
 
 
 def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]], Mapping[str, Bound]]) -> GainReport:
@@ -340,7 +369,7 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
         bounds = bounds_for(("k_g",))
         conds += [_pd_condition("Kd + Kd' > 0", k["kd"], symmetric_part=True), _pd_condition("Ki > 0", k["ki"])]
         if el.fully_actuated:
-            conds.append(_kg_condition(k, bounds))
+            conds.append(_kg_condition(k, bounds, hessian=_potential_hessian(model, el)))
         else:
             conds.append(_shaping_condition(model, control, el))
         if kind == "pid_normalized":
@@ -367,7 +396,8 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
             sampled = _below(4 * d_M.best_sample / d_m.best_sample)
             conds.append(_scaled_identity_gap("B > 4 d_M I / d_m (Eq. (72))", k["b"], ratio, sampled, "4 d_M / d_m"))
         if el.fully_actuated:
-            conds.append(_kg_condition(k, bounds, factor=4, offset=1, label="Kp > (4 k_g + 1) I (Eq. (73))"))
+            conds.append(_kg_condition(k, bounds, factor=4, offset=1, label="Kp > (4 k_g + 1) I (Eq. (73))",
+                                       hessian=_potential_hessian(model, el)))
         else:
             conds.append(_shaping_condition(model, control, el))
         conds.append(stability_ray(model, control, lambda s: {**control.gains, "ki": control.gains["ki"] * s}, "small"))
@@ -392,7 +422,7 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
                                        "(without gravity compensation it must)", role="hypothesis"))
         conds.append(_shaping_condition(model, control, el))
         if el.fully_actuated:
-            c = _kg_condition(k, bounds_for(("k_g",)))
+            c = _kg_condition(k, bounds_for(("k_g",)), hessian=_potential_hessian(model, el))
             conds.append(Condition(c.name + " (implies the shaping condition)", c.holds, c.detail, role="hypothesis",
                                    margin=c.margin, evidence=c.evidence))
         return GainReport("Proposition 4 (EL controller: dirty-derivative filter, Eqs. (54)-(57))",
