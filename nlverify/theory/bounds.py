@@ -212,6 +212,67 @@ def matrix_min_eig_lower(M: Sequence[Sequence[arb]]) -> float:
     return -math.inf
 
 
+def _centred_min_eig_lower(values: Mapping[sp.Symbol, arb], evals, slopes) -> float:
+    """A sound lower bound of λ_min(M(q)) over the box ``values`` by a preconditioned centred form.
+
+    Weyl's bound on the natural enclosure takes the first-order variation with absolute values;
+    for an ill-conditioned D (a three-link arm: λ_min ≈ 0.002 against λ_max ≈ 0.85) it never
+    proves positivity, and near a flat extremum it converges only linearly. Here, with q_c the
+    box centre: M(q) = M(q_c) + Σ_i ∂_iM(ξ)(q_i − q_ci) entrywise (mean value theorem on the
+    convex box), so M(q) − tI lies in A = M(q_c) − tI + Σ_i ∂_iM(box)·[−r_i, r_i]. With a shift t
+    just below λ_min(M(q_c)) and S = Q (Λ − t)^(-1/2) from the floats M(q_c) ≈ QΛQᵀ (S is used as
+    exact numbers, so it costs no rigour), SᵀAS has midpoint ≈ I; Weyl gives λ_min(SᵀAS) ≥ p, so
+    M(q) − tI ⪰ p (SSᵀ)⁻¹, and λ_min(M(q)) ≥ t + p / λ_max(SᵀS) (p > 0) or t + p / λ_min(SᵀS)
+    (p ≤ 0), with λ(SᵀS) enclosed by Gershgorin. Returns −inf when it cannot bound.
+    """
+    centre = {x: arb(float(b.mid())) for x, b in values.items()}
+    Mc = [[e(centre) for e in row] for row in evals]
+    n = len(Mc)
+    if not all(x.is_finite() for row in Mc for x in row):
+        return -math.inf
+    A = [row[:] for row in Mc]
+    spread = np.zeros((n, n))
+    for x, slope in zip(values, slopes):
+        r = _upper(abs(values[x] - centre[x]))
+        G = [[e(values) for e in row] for row in slope]
+        if not all(g.is_finite() for row in G for g in row):
+            return -math.inf
+        delta = arb(0, r)
+        A = [[A[i][j] + G[i][j] * delta for j in range(n)] for i in range(n)]
+        spread += np.array([[abs(float(g.mid())) + float(g.rad()) for g in row] for row in G]) * r
+    mid = np.array([[float(x.mid()) for x in row] for row in Mc])
+    lam, Q = np.linalg.eigh((mid + mid.T) / 2)
+    # the shifts: below λ_min(M(q_c)) by about the first-order variation (SᵀAS stays near I), and
+    # no shift when M(q_c) ≻ 0 (relative perturbation of an ill-conditioned D); the best one wins
+    eta = float(np.abs(spread).sum(axis=1).max()) + 1e-12 * (1.0 + float(np.abs(mid).max()))
+    shifts = [float(lam.min()) - eta] + ([0.0] if lam.min() > 0 else [])
+    return max(_shifted_lower(A, lam, Q, t) for t in shifts)
+
+
+def _shifted_lower(A, lam, Q, t: float) -> float:
+    """λ_min over the ball matrix A is at least t + p / λ(SᵀS), S = Q (Λ − t)^(-1/2) (see above)."""
+    n = len(A)
+    scale = lam - t
+    if not scale.min() > 0:
+        return -math.inf
+    S = [[arb(float(v)) for v in row] for row in Q / np.sqrt(scale)]
+    At = [[A[i][j] - (arb(t) if i == j else arb(0)) for j in range(n)] for i in range(n)]
+    P = [[sum((S[k][i] * At[k][l] * S[l][j] for k in range(n) for l in range(n)), arb(0)) for j in range(n)]
+         for i in range(n)]
+    p = matrix_min_eig_lower(P)
+    if not math.isfinite(p):
+        return -math.inf
+    T = [[sum((S[k][i] * S[k][j] for k in range(n)), arb(0)) for j in range(n)] for i in range(n)]
+    off = [sum((abs(T[i][j]) for j in range(n) if j != i), arb(0)) for i in range(n)]
+    if p > 0:
+        top = max(_upper(T[i][i] + off[i]) for i in range(n))
+        return _lower(arb(t) + arb(p) / arb(top))
+    low = min(_lower(T[i][i] - off[i]) for i in range(n))
+    if not low > 0:
+        return -math.inf
+    return _lower(arb(t) + arb(p) / arb(low))
+
+
 def _point_min_eig(M: Sequence[Sequence[arb]]) -> float:
     mid = np.array([[float(x.mid()) for x in row] for row in M])
     return float(np.linalg.eigvalsh((mid + mid.T) / 2).min())
@@ -247,11 +308,13 @@ def _eig_bound(name: str, matrix: sp.MatrixBase, el: ELData, side: str, rel_tol:
     try:
         domain = configuration_domain(list(matrix), el)
         evals = _matrix_evaluators(matrix, tuple(domain))
+        slopes = [_matrix_evaluators(matrix.diff(x), tuple(domain)) for x in domain]
     except (Unbounded, Unsupported) as exc:
         return Bound(name, side, None, None, method, reason=str(exc))
 
     def box_lower(values):
-        return matrix_min_eig_lower([[e(values) for e in row] for row in evals])
+        weyl = matrix_min_eig_lower([[e(values) for e in row] for row in evals])
+        return max(weyl, _centred_min_eig_lower(values, evals, slopes))
 
     def point(values):
         return _point_min_eig([[e(values) for e in row] for row in evals])
