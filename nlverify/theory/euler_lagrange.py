@@ -65,18 +65,32 @@ def check_skew_symmetry(el: ELData, numeric: Callable = lambda e: e) -> Check:
 
 
 def check_positive_definite(el: ELData, numeric: Callable, d_m: Bound | None = None) -> Check:
+    """D(q) ≻ 0 for ALL q. plant.ranges do not confine the motion, so a d_m over the declared
+    stroke proves nothing outside it (D = diag(2 − r², 1) on r in [−1, 1] passed before): when D
+    depends on a ranged coordinate the bound is recomputed without the ranges."""
+    ranged = [x for x in el.ranges if any(e.has(x) for e in sp.Matrix(el.D))]
+    if ranged:
+        from dataclasses import replace
+
+        d_m, el = None, replace(el, ranges={})
     bound = d_m or bound_d_m(el, numeric)
     if bound.value is not None and bound.value > 0:
         return Check("positive_definite", True,
                      f"D(q) >= {bound.value:.6g} I for all q (sound lower bound d_m > 0)", bound.as_evidence())
     D = sp.Matrix(numeric(sp.Matrix(el.D)))
-    minors = [sp.expand(sp.simplify(D[:k, :k].det())) for k in range(1, el.n + 1)]
+    real = {x: sp.Symbol(x.name, real=True) for x in el.q}  # coordinates are real numbers
+    minors = [sp.expand(sp.simplify(D[:k, :k].det().xreplace(real))) for k in range(1, el.n + 1)]
     if all(m.is_positive for m in minors):
         return Check("positive_definite", True, "the leading principal minors of D(q) are positive for all q "
                      "(term by term, Sylvester)", bound.as_evidence())
     witness = _indefinite_witness(el, numeric)
     if witness is not None:
         return Check("positive_definite", False, f"D(q) is not positive definite at q = {witness}")
+    if ranged:
+        return Check("positive_definite", None,
+                     f"D(q) > 0 is not proven for all q: D depends on {', '.join(x.name for x in ranged)}, and "
+                     "plant.ranges do not keep the motion inside the stroke (" + (bound.reason or "no positive "
+                     "bound") + "); el_bounds gives d_m over the declared ranges", bound.as_evidence())
     return Check("positive_definite", None,
                  bound.reason or f"the sound lower bound {bound.value} is not positive; refine or check D",
                  bound.as_evidence())
