@@ -317,8 +317,15 @@ def prove_energy(model: Model, template: Template, d_m: float | None) -> tuple[b
                           "the filter energy's matrix Kd B_f^-1 is positive definite (exact)"
                           if all(e is True for e in ext) else "the filter energy's matrix is not positive definite"))
     dm_ok = d_m is not None and d_m > 0
-    steps.append(Step("kinetic energy >= 1/2 d_m |q'|^2", True if dm_ok else None,
-                      f"sound d_m = {d_m:.6g} > 0" if dm_ok else "no sound positive d_m"))
+    dm_detail = f"sound d_m = {d_m:.6g} > 0" if dm_ok else "no sound positive d_m"
+    if dm_ok and any(e.has(x) for x in el.ranges for e in sp.Matrix(el.D)):
+        # a d_m over plant.ranges says nothing where the motion leaves the stroke: D(q) > 0 for
+        # all q is needed (pointwise suffices: with U radially unbounded, V is too)
+        from nlverify.theory.euler_lagrange import check_positive_definite
+
+        pd = check_positive_definite(el, model.numeric)
+        dm_ok, dm_detail = pd.holds is True, f"D(q) > 0 for all q: {pd.detail}"
+    steps.append(Step("kinetic energy >= 1/2 d_m |q'|^2", True if dm_ok else None, dm_detail))
     U = num(template.shaped)
     grad_d = [num(sp.diff(U, s).xreplace(dict(zip(el.q, L.control.q_d)))) for s in el.q]
     from nlverify.theory.exact import decide_zero
