@@ -143,7 +143,13 @@ def check_gain_conditions(model: Model, claim: Claim) -> Finding:
         return Finding(None, "gain_conditions needs one of the article's EL controller kinds", {},
                        "use controller kind pid, pid_saturated, pid_normalized, pi2d, dirty_derivative, "
                        "pd_observer, pd_gravity, computed_torque or pd_adaptive")
-    report = evaluate_gain_conditions(model, lambda names: cached_bounds(model, names))
+    used: set[str] = set()
+
+    def bounds_for(names):
+        used.update(names)
+        return cached_bounds(model, names)
+
+    report = evaluate_gain_conditions(model, bounds_for)
     from dataclasses import replace
 
     report = replace(report, conditions=_plant_hypotheses(model) + report.conditions)
@@ -162,7 +168,9 @@ def check_gain_conditions(model: Model, claim: Claim) -> Finding:
         return Finding(None, f"{report.proposition}: undecided: " + ", ".join(c.name for c in open_), evidence,
                        "; ".join(c.detail for c in open_))
     ranges = _el(model).ranges
-    if ranges and "locally" not in report.conclusion:
+    # only the bounds are computed over plant.ranges (D(q) > 0 is checked for all q): PD + gravity
+    # and computed torque use none, so their conclusion does not rest on the ranges
+    if ranges and used and "locally" not in report.conclusion:
         # the sound bounds cover only the declared ranges, and nothing keeps the state there: a
         # global / semiglobal conclusion drawn from them is not proven (V = -q^4/4 with q in
         # [-1, 1] passed Proposition 4's "global" conclusion for a loop with other equilibria)
