@@ -132,6 +132,14 @@ def el_passivity(el: ELData, numeric, prop: str = "passive", delta: sp.Rational 
         return PassivityResult(None, f"the energy balance did not simplify to zero: {identity}", evidence)
     R = _sym(numeric(sp.Matrix(el.R)))
     friction = numeric((v.T * sp.Matrix(el.F))[0, 0])
+    F = sp.Matrix(numeric(sp.Matrix(el.F)))
+    Phi = F.jacobian(v)
+    if F != sp.zeros(el.n, 1) and not (Phi.free_symbols & set(q + dq)) and (F - Phi * v).applyfunc(sp.expand) == \
+            sp.zeros(el.n, 1):
+        # viscous friction F = Phi q' (Eq. (74) without Coulomb terms) dissipates q'ᵀ Phi q' exactly
+        # like Rayleigh's R: fold it into R, so that OSP sees it (fv q' gave no delta before)
+        R, friction = _sym(R + Phi), sp.Integer(0)
+        evidence["viscous_friction"] = format_matrix(Phi)
     f_ok = nonnegative(friction)
     evidence["friction_power"] = format_expr(friction)
     if prop == "isp":
