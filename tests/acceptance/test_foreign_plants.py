@@ -60,6 +60,14 @@ EXPECTED: dict[str, dict[str, str]] = {
     # The linearization at the hanging set-point is Hurwitz (our Jacobian), simulation converges.
     "cart-pole-dirty-derivative.toml": {"structure": "pass", "bounds": "pass", "passive": "pass", "free": "pass",
                                         "gains": "fail", "energy": "inconclusive", "les": "pass", "sim": "pass"},
+    # Acrobot (the point-mass arm, elbow torque only, B = (0, 1)), hanging set-point: D > 0 as above;
+    # passive u -> dq2 (R = 0). Prop. 4's shaping: Hess V + B Kp B' has the (1, 1) entry
+    # (m1 + m2) g0 l1 cos q1 + m2 g0 l2 cos(q1 + q2) = -19.62 at q1 = pi, q2 = 0 (plus its coupling):
+    # not convex, fail. The upright equilibria exist, so GAS must not pass. Our own
+    # finite-difference Jacobian: slowest eigenvalues -0.001095 (the undamped shoulder couples
+    # weakly): Hurwitz; trajectories stay bounded (energy does not increase).
+    "acrobot-dirty-derivative.toml": {"structure": "pass", "passive": "pass", "gains": "fail", "les": "pass",
+                                      "energy": "inconclusive", "sim": "pass"},
     # Pendulum m = 0.5, l = 0.3, fv = 0.05: D = 0.045, k_g = k_v = 1.4715. Kelly: Kp = 5 > 1.4715;
     # linearization 0.045 s^3 + 0.55 s^2 + (5 + 1.4715 cos 1) s + 2 sigma: Hurwitz iff
     # sigma < 0.55 * 5.79505 / 0.09 = 35.41 (the reported bracket).
@@ -257,3 +265,19 @@ def test_negative_viscous_friction_is_not_osp(tmp_path):
 
     claim = verify_files([spec]).designs[0].claims[0]
     assert claim.status.label == "fail", claim.summary  # dH/dt = u'y + 0.3 dq1^2 - 0.2 dq2^2
+
+
+@pytest.mark.slow
+def test_three_link_bounds_bracket_our_sampling():
+    b = _bounds("three-link-pd-gravity.toml")
+    grid = np.linspace(0, 2 * np.pi, 91)
+    eig = np.array([np.linalg.eigvalsh(_three_link_D(x, y)) for x in grid for y in grid])
+    assert 0 < b["d_m"] <= eig[:, 0].min() and b["d_M"] >= eig[:, 2].max()
+    # V = -a cos q1 - b cos(q1 + q2) - c cos(q1 + q2 + q3): |grad V| is largest with every sine 1
+    a, bb, c = 9.81 * 0.45 * (0.6 + 0.8 + 0.4), 9.81 * 0.35 * (0.4 + 0.4), 9.81 * 0.4 * 0.125
+    assert b["k_v"] >= math.sqrt((a + bb + c) ** 2 + (bb + c) ** 2 + c**2) - 1e-9
+    # k_g: at q = 0 the Hessian is [[a+b+c, b+c, c], [b+c, b+c, c], [c, c, c]] (all cosines 1)
+    H0 = np.array([[a + bb + c, bb + c, c], [bb + c, bb + c, c], [c, c, c]])
+    assert b["k_g"] >= np.linalg.eigvalsh(H0).max()
+    # k_c >= the spectral norm of C(q, y) that our own Christoffel symbols give (sampled: 0.2485)
+    assert b["k_c"] >= 0.2485
