@@ -114,6 +114,23 @@ def _largest_delta(M: sp.Matrix, W: sp.Matrix, steps: int = 40) -> sp.Rational |
     return good
 
 
+def _viscous_part(F: sp.Matrix, q, dq) -> tuple[sp.Matrix, sp.Matrix]:
+    """F = Phi q' + rest, Phi constant: the terms c * dq_j of each F_i (c free of q and q')."""
+    n = len(dq)
+    Phi, rest = sp.zeros(n, n), sp.zeros(n, 1)
+    states = set(q) | set(dq)
+    for i in range(n):
+        for term in sp.Add.make_args(sp.expand(F[i])):
+            coeff, factors = term.as_coeff_mul()
+            hits = [j for j, w in enumerate(dq) if term.has(w)]
+            if len(hits) == 1 and sp.Mul(*[f for f in factors if f != dq[hits[0]]]).free_symbols.isdisjoint(states) \
+                    and sum(1 for f in factors if f == dq[hits[0]]) == 1:
+                Phi[i, hits[0]] += sp.simplify(term / dq[hits[0]])
+            else:
+                rest[i] += term
+    return Phi, rest
+
+
 def el_passivity(el: ELData, numeric, prop: str = "passive", delta: sp.Rational | None = None) -> PassivityResult:
     """Proposition 1 with H the total energy and y = Bᵀ q'."""
     q, dq = el.q, el.dq
@@ -133,12 +150,12 @@ def el_passivity(el: ELData, numeric, prop: str = "passive", delta: sp.Rational 
     R = _sym(numeric(sp.Matrix(el.R)))
     friction = numeric((v.T * sp.Matrix(el.F))[0, 0])
     F = sp.Matrix(numeric(sp.Matrix(el.F)))
-    Phi = F.jacobian(v)
-    if F != sp.zeros(el.n, 1) and not (Phi.free_symbols & set(q + dq)) and (F - Phi * v).applyfunc(sp.expand) == \
-            sp.zeros(el.n, 1):
-        # viscous friction F = Phi q' (Eq. (74) without Coulomb terms) dissipates q'ᵀ Phi q' exactly
-        # like Rayleigh's R: fold it into R, so that OSP sees it (fv q' gave no delta before)
-        R, friction = _sym(R + Phi), sp.Integer(0)
+    Phi, rest = _viscous_part(F, q, dq)
+    if Phi != sp.zeros(el.n, el.n):
+        # viscous friction Phi q' (Eq. (74)'s linear part) dissipates q'ᵀ Phi q' exactly like
+        # Rayleigh's R: fold it into R, so that OSP sees it (fv*dq friction gave no delta before);
+        # the rest (Coulomb fc*sign(dq), ...) must have a non-negative power on its own
+        R, friction = _sym(R + Phi), sp.expand((v.T * rest)[0, 0])
         evidence["viscous_friction"] = format_matrix(Phi)
     f_ok = nonnegative(friction)
     evidence["friction_power"] = format_expr(friction)
