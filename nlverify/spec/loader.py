@@ -133,6 +133,15 @@ def _check_equilibrium(model: Model, root: TableReader) -> None:
             where = ("plant", "L")
         shown = "[" + ", ".join(format_expr(v) for v in point) + "]"
         state = states[i].name
+        el_setpoint = plant.kind == "euler_lagrange" and not in_controller and not declared
+        if el_setpoint and value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+            # an EL plant has no f in the spec: the culprit is D(q) itself (D^-1 does not exist there)
+            raise root.error(f"D(q) is singular at x = {shown} (D^-1 in the state equations is "
+                             f"undefined: d{state}/dt = {format_expr(value)})", "plant", "inertia",
+                             suggestion="The inertia matrix must be positive definite; check its entries.")
+        if el_setpoint and root.has("controller") and isinstance(root.data.get("controller"), dict) \
+                and "q_d" in root.data["controller"]:
+            where = ("controller", "q_d")  # an EL spec has no plant.f to point at: q_d sets the point
         if not value.is_number:
             raise root.error(f"cannot evaluate the {what} at the equilibrium {shown}: "
                              f"d{state}/dt = {format_expr(value)}", *where)
@@ -146,11 +155,15 @@ def _check_equilibrium(model: Model, root: TableReader) -> None:
                 suggestion="Write the equilibrium (or the dynamics) so that it is exactly 0, e.g. with "
                            "rational numbers.")
         if zero is False:
+            which = "the set-point" if where == ("controller", "q_d") else "the declared" if declared else "the default"
             raise root.error(
-                f"{'the declared' if declared else 'the default'} equilibrium "
+                f"{which} equilibrium "
                 f"{shown} is not an equilibrium of the {what}: "
                 f"d{state}/dt = {format_expr(value)} there, expected 0", *where,
-                suggestion="Declare plant.equilibrium (and controller.equilibrium), or fix the dynamics.")
+                suggestion=("For an underactuated plant q_d must be an equilibrium that a constant input can "
+                            "hold: the unactuated rows of g(q_d) must vanish (B u* = g(q_d)). Choose such a q_d."
+                            if where == ("controller", "q_d") else
+                            "Declare plant.equilibrium (and controller.equilibrium), or fix the dynamics."))
 
 
 def _read_claim(reader: TableReader, model: Model) -> Claim:
