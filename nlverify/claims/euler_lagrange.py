@@ -116,6 +116,14 @@ def check_el_bounds(model: Model, claim: Claim) -> Finding:
         elif not ok:
             problems.append(f"{name}: the sound bound {b.value:.6g} does not establish {value}")
     text = ", ".join(f"{n} {'>=' if b.side == 'lower' else '<='} {b.value:.6g}" for n, b in bounds.items())
+    # a bound that stopped at the box budget is sound but loose: say so (a three-link arm's d_m
+    # came out at half the sampled value with nothing in the summary)
+    loose = [f"{n} stopped at the box budget ({b.boxes} boxes), {b.gap / max(abs(b.best_sample), 1e-12):.0%} "
+             "from the best sampled value" for n, b in bounds.items()
+             if b.boxes >= opts["max_boxes"] and b.gap is not None and b.best_sample
+             and b.gap > opts["tolerance"] * abs(b.best_sample)]
+    if loose:
+        text += "; " + "; ".join(loose) + " (raise max_boxes to tighten)"
     if wrong:
         return Finding(False, "; ".join(wrong), evidence)
     if problems:

@@ -326,7 +326,8 @@ def _eig_bound(name: str, matrix: sp.MatrixBase, el: ELData, side: str, rel_tol:
     return Bound(name, side, sign * lb, sign * best, method, count)
 
 
-_METHOD_EIG = "arb interval LDL' of D(q) - t I over boxes covering one period (branch and bound)"
+_METHOD_EIG = ("arb interval LDL' of D(q) - t I over boxes covering one period of the angles and plant.ranges "
+               "(branch and bound)")
 
 
 def bound_d_m(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: int = 4000) -> Bound:
@@ -384,7 +385,8 @@ def bound_k_v(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: i
     """k_v ≥ sup_q ‖∂V/∂q‖₂ (Eq. (52))."""
     g = [numeric(e) for e in el.g]
     return _sup_bound("k_v", g, el, _norm_upper, _norm_mid, rel_tol, max_boxes,
-                      "arb enclosure of |dV/dq| over boxes covering one period (branch and bound)")
+                      "arb enclosure of |dV/dq| over boxes covering one period of the angles and plant.ranges "
+                      "(branch and bound)")
 
 
 def bound_k_c(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: int = 4000) -> Bound:
@@ -399,7 +401,8 @@ def bound_k_c(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: i
          for i in range(n) for j in range(n) for k in range(n)}
     G = sp.Matrix(n, n, lambda i, l: sp.expand(sum(c[i, j, k] * c[l, j, k] for j in range(n) for k in range(n))))
     method = ("arb interval LDL' of the Gram matrix of the Christoffel symbols (Frobenius bound of C) over "
-              "boxes covering one period; sampled value: spectral norm of C(q, y) over unit y on a grid")
+              "boxes covering one period of the angles and plant.ranges; sampled value: spectral norm of C(q, y) "
+              "over unit y on a grid")
     gram = _eig_bound("k_c", G, el, "upper", rel_tol, max_boxes, method)
     if gram.value is None:
         return gram
@@ -438,7 +441,8 @@ def bound_k_g(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: i
     H = numeric(sp.hessian(el.V, el.q))
     upper = _eig_bound("k_g", H, el, "upper", rel_tol, max_boxes, "")
     lower = _eig_bound("k_g", H, el, "lower", rel_tol, max_boxes, "")
-    method = "arb interval LDL' of the Hessian of V (both eigenvalue ends) over boxes covering one period"
+    method = ("arb interval LDL' of the Hessian of V (both eigenvalue ends) over boxes covering one period of the "
+              "angles and plant.ranges")
     if upper.value is None or lower.value is None:
         return Bound("k_g", "upper", None, None, method, upper.boxes + lower.boxes,
                      reason=upper.reason or lower.reason)
