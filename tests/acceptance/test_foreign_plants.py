@@ -79,6 +79,11 @@ EXPECTED: dict[str, dict[str, str]] = {
     "pendulum-light-pd-observer.toml": {"gains": "pass", "les": "pass", "energy": "pass"},
     # Computed torque: e'' = -25 e - 10 e' (double root -5): globally exponentially stable.
     "pendulum-light-computed-torque.toml": {"gains": "pass", "les": "pass", "sim": "pass"},
+    # Coulomb + viscous friction: dH/dt = u y - fv dq^2 - fc |dq| <= u y - 0.1 y^2: passive and OSP with
+    # delta = fv = 1/10 exactly. The loop is discontinuous at dq = 0: no LaSalle for Filippov
+    # solutions (energy inconclusive) and no linearization (les inconclusive), both with the reason.
+    "pendulum-coulomb-pd-gravity.toml": {"passive": "pass", "osp": "pass", "energy": "inconclusive",
+                                         "les": "inconclusive"},
     # Springs: Hess V = [[50, -20], [-20, 20]], eigenvalues 10 and 60: k_g = 60 exactly; k_v is
     # unbounded (linear spring): inconclusive with the reason. Undamped free plant: Props. 2/3 do not
     # apply (and it is not GAS): inconclusive. Kp = diag(80, 70) > 60 I: Prop. 5 holds.
@@ -256,6 +261,11 @@ def test_viscous_friction_counts_as_damping_for_osp():
     assert c.status.label == "pass" and "1/5" in c.summary  # delta = min(fv1, fv2) = 0.2 exactly
 
 
+def test_coulomb_plus_viscous_friction_is_osp_with_the_viscous_delta():
+    c = _claims("pendulum-coulomb-pd-gravity.toml")["osp"]
+    assert c.status.label == "pass" and "1/10" in c.summary
+
+
 def test_negative_viscous_friction_is_not_osp(tmp_path):
     text = (SPECS / "point-mass-friction-pid-saturated.toml").read_text()
     text = text.replace('friction = ["fv1*dq1", "fv2*dq2"]', 'friction = ["-fv1*dq1", "fv2*dq2"]')
@@ -281,3 +291,22 @@ def test_three_link_bounds_bracket_our_sampling():
     assert b["k_g"] >= np.linalg.eigvalsh(H0).max()
     # k_c >= the spectral norm of C(q, y) that our own Christoffel symbols give (sampled: 0.2485)
     assert b["k_c"] >= 0.2485
+
+
+# -- bug: EL spec errors pointed at plant.f, a key an EL spec does not have -----------------------
+@pytest.mark.parametrize("spec, key, words", [
+    # the pole cannot be held at 0.5 rad by a cart force: g(q_d) = (0, g0 sin 0.5) has a non-zero
+    # unactuated row, so no constant input holds q_d
+    ("cart-pole-unholdable-set-point.toml", "controller.q_d", "unactuated rows of g(q_d)"),
+    # D = [[1, 1], [1, 1]] has det 0 everywhere: the message used to be "nan ... tiny but not provably 0"
+    ("singular-inertia.toml", "plant.inertia", "D(q) is singular"),
+])
+def test_el_spec_errors_name_the_key_the_engineer_wrote(spec, key, words):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "nlverify", "check", f"tests/acceptance/bad/{spec}"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert f": {key}: " in done.stderr and words in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
