@@ -308,12 +308,20 @@ def _eig_bound(name: str, matrix: sp.MatrixBase, el: ELData, side: str, rel_tol:
     try:
         domain = configuration_domain(list(matrix), el)
         evals = _matrix_evaluators(matrix, tuple(domain))
-        slopes = [_matrix_evaluators(matrix.diff(x), tuple(domain)) for x in domain]
     except (Unbounded, Unsupported) as exc:
         return Bound(name, side, None, None, method, reason=str(exc))
+    slopes = None
+    if all(e.is_polynomial(*domain) or not e.has(sp.Abs, sp.sign, sp.Piecewise, sp.Min, sp.Max)
+           for e in matrix):
+        try:  # the centred form needs the entries' derivatives (smooth entries only: no abs, sign, sat)
+            slopes = [_matrix_evaluators(matrix.diff(x), tuple(domain)) for x in domain]
+        except (Unsupported, ValueError, TypeError):
+            slopes = None
 
     def box_lower(values):
         weyl = matrix_min_eig_lower([[e(values) for e in row] for row in evals])
+        if slopes is None:
+            return weyl
         return max(weyl, _centred_min_eig_lower(values, evals, slopes))
 
     def point(values):
@@ -342,6 +350,8 @@ def bound_d_M(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: i
 
 def _sup_bound(name: str, exprs: Sequence[sp.Expr], el: ELData, box_upper, point_value,
                rel_tol: float, max_boxes: int, method: str, report=None) -> Bound:
+    if all(_identically_zero(e) for e in exprs):  # V = 0: k_v is exactly 0 (it printed 3.1e-162)
+        return Bound(name, "upper", 0.0, 0.0, "exact: identically zero")
     try:
         domain = configuration_domain(list(exprs), el)
         evals = [ArbEvaluator(e, tuple(domain)) for e in exprs]
