@@ -85,7 +85,8 @@ def check_positive_definite(el: ELData, numeric: Callable, d_m: Bound | None = N
                      "(term by term, Sylvester)", bound.as_evidence())
     witness = _indefinite_witness(el, numeric)
     if witness is not None:
-        return Check("positive_definite", False, f"D(q) is not positive definite at q = {witness}")
+        at = ", ".join(f"{k} = {v:g}" for k, v in witness.items()) or "every q"
+        return Check("positive_definite", False, f"D(q) is not positive definite at {at}")
     if ranged:
         return Check("positive_definite", None,
                      f"D(q) > 0 is not proven for all q: D depends on {', '.join(x.name for x in ranged)}, and "
@@ -96,7 +97,7 @@ def check_positive_definite(el: ELData, numeric: Callable, d_m: Bound | None = N
                  bound.as_evidence())
 
 
-def _indefinite_witness(el: ELData, numeric: Callable) -> list[float] | None:
+def _indefinite_witness(el: ELData, numeric: Callable) -> dict[str, float] | None:
     """A grid point where v' D(q) v <= 0 is proven in ball arithmetic for a float eigenvector v."""
     D = numeric(sp.Matrix(el.D))
     variables = tuple(sorted(D.free_symbols, key=lambda s: s.name))
@@ -113,7 +114,7 @@ def _indefinite_witness(el: ELData, numeric: Callable) -> list[float] | None:
         v = [arb(float(c)) for c in vecs[:, 0]]
         quad = sum((v[i] * M[i][j] * v[j] for i in range(el.n) for j in range(el.n)), arb(0))
         if quad <= 0:
-            return [float(p) for p in point]
+            return {x.name: float(p) for x, p in zip(variables, point)}  # named: "r = -3.0", not "[-3.0]"
     return None
 
 
