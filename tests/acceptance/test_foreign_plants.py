@@ -89,6 +89,9 @@ EXPECTED: dict[str, dict[str, str]] = {
     # apply (and it is not GAS): inconclusive. Kp = diag(80, 70) > 60 I: Prop. 5 holds.
     "springs-pid.toml": {"structure": "pass", "bounds": "pass", "bounds-kv": "inconclusive", "passive": "pass",
                          "free": "inconclusive", "gains": "pass", "les": "pass", "energy": "pass"},
+    # Free chain with a damper on cart 2 only: Prop. 3 (see the spec's comment for the LaSalle
+    # argument); R PSD so passive.
+    "springs-free-partial-damping.toml": {"free": "pass", "passive": "pass"},
     # Constant D = [[2, 1/2], [1/2, 1]]: eigenvalues (3 -+ sqrt 2)/2 exactly, C = 0, k_g = 3,
     # k_v = sqrt(13). Prop. 6: Kp = diag(10, 8) > 3 I.
     "nondiagonal-inertia-pid-saturated.toml": {"structure": "pass", "bounds": "pass", "free": "pass",
@@ -245,6 +248,16 @@ def test_structure_and_energy_do_not_rest_on_ranges():
     design = verify_files([ROOT / "tests" / "specs" / "negative" / "ranged-inertia-indefinite.toml"]).designs[0]
     found = {c.id: c.status.label for c in design.claims}
     assert found == {"structure": "fail", "gains": "fail", "energy": "inconclusive"}, found
+    structure = next(c for c in design.claims if c.id == "structure")
+    assert "at r = -3" in structure.summary  # the witness names its coordinate (was "q = [-3.0]")
+
+
+def test_k_v_of_a_zero_potential_is_exactly_zero():
+    from nlverify.spec.loader import load_spec
+    from nlverify.theory.bounds import bound_k_v
+
+    model = load_spec(ROOT / "tests" / "specs" / "negative" / "ranged-inertia-indefinite.toml").model
+    assert bound_k_v(model.plant.structure, model.numeric).value == 0.0  # V = 0 (was 3.1e-162)
 
 
 def test_polar_arm_pd_gravity_is_not_refused_for_its_stroke():
