@@ -374,14 +374,21 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
             conds.append(_shaping_condition(model, control, el))
         if kind == "pid_normalized":
             conds.append(_pd_condition("eps > 0", k["eps"]))
-        if kind != "pid" and el.fully_actuated:
-            conds.append(_nonlinear_pid_bound(model, bounds_for))
+        scope = None
+        if kind != "pid":
+            explicit = _nonlinear_pid_bound(model, bounds_for) if el.fully_actuated else None
+            scope = "underactuated plant" if explicit is None else explicit.evidence.get("out_of_scope")
+            if scope is None:
+                conds.append(explicit)
         conds.append(stability_ray(model, control, lambda s: {**control.gains, "ki": control.gains["ki"] * s}, "small"))
         prop = {"pid": "Proposition 5 (PID, Eqs. (58)-(59))", "pid_saturated": "Proposition 6 (Arimoto, Eqs. (66)-(67); Prop. 6's conditions and Ki < sigma* Ki)",
                 "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65) (Prop. 5's conditions and eps < eps*)"}[kind]
         concl = {"pid": "locally asymptotically stable",
                  "pid_saturated": "globally asymptotically stable (Ki < sigma* Ki: Arimoto's Lyapunov function)",
                  "pid_normalized": "globally asymptotically stable (eps < eps*: Kelly's Lyapunov function)"}[kind]
+        if scope is not None:
+            concl = (f"locally asymptotically stable; the explicit global bound ({'eps < eps*' if kind == 'pid_normalized' else 'Ki < sigma* Ki'}) "
+                     f"does not cover this loop ({scope}), so the global claim of the cited proof is not checked")
         return GainReport(prop, concl, tuple(conds))
     if kind == "pi2d":
         bounds = bounds_for(("d_m", "d_M", "k_g"))
@@ -570,7 +577,7 @@ def _nonlinear_pid_bound(model: Model, bounds_for: Callable) -> Condition:
     what = "sigma" if saturated else "eps"
     why = G._applicable(model)
     if why is not None:
-        return Condition(name, None, f"{name}: {why}", role="explicit")
+        return Condition(name, None, f"{name}: {why}", role="explicit", evidence={"out_of_scope": why})
     bounds = bounds_for(G.BOUND_NAMES)
     sound = G.constants_from(model, bounds)
     if isinstance(sound, str):

@@ -73,9 +73,9 @@ EXPECTED: dict[str, dict[str, str]] = {
     # sigma < 0.55 * 5.79505 / 0.09 = 35.41 (the reported bracket).
     "pendulum-light-pid-normalized.toml": {"gains": "pass", "les": "pass", "energy": "pass", "bounds": "pass"},
     # Tomei: gamma* = max((2 d_M + k_c/sqrt 2 + |K|^2/lambda_p)/lambda_K, 2 d_M/sqrt(lambda_p d_m))
-    # = max((0.09 + 0.3025/5)/0.55, 0.09/sqrt(0.225)) = 0.2736 < gamma = 2. No energy template
-    # exists for this law: inconclusive with the reason.
-    "pendulum-light-pd-adaptive.toml": {"gains": "pass", "les": "pass", "energy": "inconclusive"},
+    # = max((0.09 + 0.3025/5)/0.55, 0.09/sqrt(0.225)) = 0.2736 < gamma = 2, so Tomei's function is a
+    # certificate (energy_lyapunov, default property "convergence": q~, q' -> 0 from every state).
+    "pendulum-light-pd-adaptive.toml": {"gains": "pass", "les": "pass", "energy": "pass"},
     "pendulum-light-pd-observer.toml": {"gains": "pass", "les": "pass", "energy": "pass"},
     # Computed torque: e'' = -25 e - 10 e' (double root -5): globally exponentially stable.
     "pendulum-light-computed-torque.toml": {"gains": "pass", "les": "pass", "sim": "pass"},
