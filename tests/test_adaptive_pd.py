@@ -3,12 +3,12 @@ against a hand-coded Pelican loop, and the cases that must not pass."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from nlverify.claims.registry import lookup
 from nlverify.spec.loader import load_spec
+
+import hand_pelican as hp
 
 SPEC = "specs/pelican-pd-adaptive.toml"
 REGRESSOR = 'regressor = [["g0*sin(q1)", "g0*sin(q1 + q2)"], [0, "g0*sin(q1 + q2)"]]'
@@ -32,23 +32,9 @@ def test_shipped_claims_pass():
 def test_tomei_function_decreases_along_the_hand_coded_loop():
     # D, C, g of the Pelican arm by hand; V = gamma (1/2 q'D q' + 1/2 q~'Kp q~) + h'D q' + 1/2 |theta~|^2
     # with h = 2 q~/(1 + 2 |q~|^2); V' by the chain rule (dD/dq2 by central differences)
-    l1, lc1, lc2, m1, m2, I1, I2, g0 = 0.26, 0.0983, 0.0229, 6.5225, 2.0458, 0.1213, 0.0116, 9.81
-    theta = np.array([m1 * lc1 + m2 * l1, m2 * lc2])
     Kp, Kd, gamma = np.diag([30.0, 30.0]), np.diag([7.0, 3.0]), 2.0
     qd = np.array([0.785, 1.571])
-
-    def D(q):
-        c2 = math.cos(q[1])
-        d12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
-        return np.array([[m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + I1 + I2, d12],
-                         [d12, m2 * lc2**2 + I2]])
-
-    def C(q, dq):
-        hh = -m2 * l1 * lc2 * math.sin(q[1])
-        return np.array([[hh * dq[1], hh * (dq[0] + dq[1])], [-hh * dq[0], 0.0]])
-
-    def Phi(q):
-        return g0 * np.array([[math.sin(q[0]), math.sin(q[0] + q[1])], [0.0, math.sin(q[0] + q[1])]])
+    D, C, Phi = hp.D, hp.C, hp.Phi
 
     rng = np.random.default_rng(11)
     for _ in range(3000):

@@ -14,6 +14,8 @@ from nlverify.claims.registry import lookup
 from nlverify.spec.loader import load_spec
 from nlverify.theory import global_pid as G
 
+import hand_pelican as hp
+
 GAS_SPEC = "specs/pelican-pid-normalized-gas.toml"
 SAT_SPEC = "specs/pelican-pid-saturated-gas.toml"
 KELLY = G.shape_of("pid_normalized", 1)
@@ -52,30 +54,6 @@ def test_exact_conditions_of_a_hand_solved_case():
     assert not ok and not checks["Kp - t Ki - lambda I > 0"]
 
 
-def _pelican():
-    l1, lc1, lc2, m1, m2, I1, I2, g0 = 0.26, 0.0983, 0.0229, 6.5225, 2.0458, 0.1213, 0.0116, 9.81
-
-    def D(q):
-        c2 = math.cos(q[1])
-        d12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
-        return np.array([[m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + I1 + I2, d12],
-                         [d12, m2 * lc2**2 + I2]])
-
-    def C(q, dq):
-        h = -m2 * l1 * lc2 * math.sin(q[1])
-        return np.array([[h * dq[1], h * (dq[0] + dq[1])], [-h * dq[0], 0.0]])
-
-    a, b = (m1 * lc1 + m2 * l1) * g0, m2 * lc2 * g0
-
-    def U(q):
-        return a * (1 - math.cos(q[0])) + b * (1 - math.cos(q[0] + q[1]))
-
-    def g(q):
-        return np.array([a * math.sin(q[0]) + b * math.sin(q[0] + q[1]), b * math.sin(q[0] + q[1])])
-
-    return D, C, U, g
-
-
 def _normalized(e):
     r = np.linalg.norm(e)
     jac = np.eye(2) / (1 + r) - (np.outer(e, e) / (r * (1 + r) ** 2) if r > 0 else 0)
@@ -97,7 +75,7 @@ def test_certificate_decreases_along_the_true_pelican_loop_far_from_the_set_poin
     assert f.holds is True, f.reason
     t, delta = float(sp.Rational(f.evidence["t"])), float(sp.Rational(f.evidence["delta"]))
     assert delta == pytest.approx(eps / t)
-    D, C, U, g = _pelican()
+    D, C, U, g = hp.D, hp.C, hp.U, hp.g
     Kp, Kd, Ki = np.diag([60.0, 60.0]), np.diag([7.0, 3.0]), np.diag(Ki)
     Kp_shaped, Ki_inv = Kp - t * Ki, np.linalg.inv(Ki)
     qd = np.array([0.785, 1.571])
