@@ -203,11 +203,13 @@ def test_uub_bound_is_consistent_with_simulation():
     ev = f.evidence
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
     c1, c2 = float(sp.Rational(ev["c1"])), float(sp.Rational(ev["c2"]))
+    # V = (x - x*)'P(x - x*) about the evidence's centre (0 for the annulus cover)
+    xc = np.array([float(sp.Rational(v)) for v in ev.get("center", ["0"] * 4)])
     assert c1 < c2 and ev["eta"] >= math.sqrt(c1 / np.linalg.eigvalsh(P).max())
     # the loop's true rest point (T = 0): 30 e + 9.81 (sin(q_d + e) - sin q_d) = -9.81 sin q_d, e_hat = e;
     # it must lie in the ultimate set {V <= c1}
     e_eq = brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e), -1, 1)
-    x_eq = np.array([e_eq, 0, e_eq, 0])
+    x_eq = np.array([e_eq, 0, e_eq, 0]) - xc
     assert x_eq @ P @ x_eq <= c1
     # start on the outer level set {V = c2} (which holds the initial ball), with the extreme loads
     L = np.linalg.cholesky(P)
@@ -215,10 +217,11 @@ def test_uub_bound_is_consistent_with_simulation():
     for k in range(6):
         d = rng.normal(size=4)
         d /= np.linalg.norm(d)
-        x0 = np.linalg.solve(L.T, d * math.sqrt(c2) * (1 - 1e-6))
+        x0 = xc + np.linalg.solve(L.T, d * math.sqrt(c2) * (1 - 1e-6))
         T = 0.5 if k % 2 else -0.5
         sol = solve_ivp(_uub_loop(T), (0, 20), x0, method="LSODA", rtol=1e-9, atol=1e-11, max_step=0.005)
-        V = np.einsum("it,ij,jt->t", sol.y, P, sol.y)
+        y = sol.y - xc[:, None]
+        V = np.einsum("it,ij,jt->t", y, P, y)
         assert V.max() <= c2 * (1 + 1e-6)  # {V <= c2} is invariant
         assert V[-1] <= c1  # and the trajectory has entered {V <= c1}
         assert np.linalg.norm(sol.y[:, -1]) <= ev["eta"]

@@ -29,6 +29,9 @@ V' ≤ −a(ξ) + 2‖h(ξ)‖Δ(ξ), a = −2ξᵀP F0, h = Gᵀ P ξ (Cauchy�
 when this is < 0 on the annulus {c1 ≤ V ≤ c2}: {V ≤ c2} is invariant, every trajectory from it
 enters {V ≤ c1} within (c2 − c1)/m (m the proven decay rate on the annulus) and stays there. The
 ultimate bound is η = √(c1 / λ_min(P)) and the initial ball has radius √(c2 / λ_max(P)).
+That annulus box cover is the fallback; ``EllipsoidUUB`` is tried first: the constant −B u* moves
+the equilibrium, so V = (ξ − ξ*)ᵀP(ξ − ξ*) about the rest point ξ*, and V' < 0 outside an explicit
+ellipsoid from matrix bounds (interval Jacobian on the box hull, interval LDLᵀ), no subdivision.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ from nlverify.theory.energy import Region, Step, _cover
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 from nlverify.theory.linearized_certificate import _positive_definite
 
-__all__ = ["REGION_KINDS", "Coordinates", "QuadraticV", "RegionalProof", "UUBProof", "article_coordinates",
+__all__ = ["REGION_KINDS", "Coordinates", "EllipsoidUUB", "QuadraticV", "RegionalProof", "UUBProof", "article_coordinates",
            "quadratic_v", "prove_regional", "prove_uub", "uub_system"]
 
 REGION_KINDS = ("pd_observer", "pi2d")
@@ -724,6 +727,10 @@ class UUBSystem:
     k_f2: sp.Rational
     dq_index: tuple[int, ...]
     inputs: tuple[str, ...]
+    # the same inputs split for the shifted ellipsoid bound (``EllipsoidUUB``): the constant part
+    # δ0 = −B u* (exact; zero when u* is kept), and ‖δ − δ0‖ ≤ d_rest + k_f2‖q'‖
+    delta0: sp.Matrix | None = None
+    d_rest: sp.Rational = sp.Integer(0)
 
 
 def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
@@ -763,9 +770,12 @@ def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
         inputs.append("friction: its expression F(q') stays in the loop (no friction_bound given)")
     comp = control.gravity_compensation
     const = arb(0)
+    delta0 = sp.zeros(n, 1)
+    d_rest = kf1
     if comp and drop_compensation:
         # the loop of the spec adds u*; the article's law does not: −B u* is a constant input
         vec = B * u_star
+        delta0 = -sp.Matrix(vec)
         from nlverify.theory.balls import ball_matrix
 
         balls = ball_matrix(vec)
@@ -776,6 +786,7 @@ def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
     if el.disturbance_bound is not None:
         kt = sp.Rational(model.numeric(el.disturbance_bound))
         const += arb(int(kt.p)) / arb(int(kt.q))
+        d_rest += kt
         inputs.append(f"load disturbance T, |T| <= {kt} (disturbance_bound)")
     const += arb(int(kf1.p)) / arb(int(kf1.q))
     F0 = transformed_field(model, coords, field_)
@@ -789,7 +800,7 @@ def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
             raise Refused("UUB with friction bounds is implemented for B = I")
     else:
         dq_index = tuple(range(n, 2 * n))
-    return UUBSystem(coords, F0, G, const, kf2, dq_index, tuple(inputs))
+    return UUBSystem(coords, F0, G, const, kf2, dq_index, tuple(inputs), delta0, d_rest)
 
 
 def friction_bound_holds(F: sp.Matrix, dq, k_f1: sp.Rational, k_f2: sp.Rational) -> tuple[bool, str]:
@@ -1068,6 +1079,14 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
     steps: list[Step] = []
     try:
         sys_ = uub_system(model, drop_compensation)
+    except Refused as exc:
+        return UUBProof(None, (Step("the loop with bounded inputs", None, str(exc)),))
+    # 1. the ellipsoid about the rest point (matrix bounds, about a second); 2. the annulus box cover
+    ell = _prove_uub_ellipsoid(sys_, initial_radius, seconds / 2, t0)
+    if ell.holds:
+        return ell
+    steps.extend(s for s in ell.steps if s.holds is not True)
+    try:
         A = jacobian_at_zero(sys_.F0, sys_.coords.xi)
         why = hurwitz_or_refuse(A)
         screen = FloatScreen(sys_.coords.xi, sys_.F0, sys_.G, float(sys_.delta_const.mid()), float(sys_.k_f2),
@@ -1082,10 +1101,10 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
         ann = _Annulus(wh, sys_.delta_const, sys_.k_f2, max_boxes, seconds)
     except Refused as exc:
         steps.append(Step("quadratic V of the nominal linearization", None, str(exc)))
-        return UUBProof(None, tuple(steps))
+        return UUBProof(None, tuple(steps), evidence=ell.evidence)
     except Unsupported as exc:
         steps.append(Step("interval evaluation", None, str(exc)))
-        return UUBProof(None, tuple(steps))
+        return UUBProof(None, tuple(steps), evidence=ell.evidence)
     names = list(sys_.coords.names)
     steps.append(Step("V = x'Px positive definite", True,
                       f"P from the nominal loop's linearization ({Q.hurwitz}): A'P + PA = -W, "
@@ -1141,3 +1160,353 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
                      "t1_bound": float(c2 - c1) / decay, "decay_rate": decay,
                      "annulus": f"{{{c1} <= V <= {c2}}}"})
     return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), decay, ann.boxes, evidence)
+
+
+# -- UUB about the rest point: an explicit ellipsoid from matrix bounds (no box cover) ------------
+def _ball(x) -> arb:
+    """An exact rational (or float) as a ball at the current precision."""
+    if isinstance(x, float):
+        return arb(x)
+    return _fq_ball(x)
+
+
+def _upper_float(x: arb) -> float:
+    return _up(float(x.upper()))
+
+
+def _gershgorin_upper(X) -> arb:
+    """A ball ≥ λ_max of every symmetric matrix in the ball matrix X (max row sum of |X_ab|)."""
+    best = arb(0)
+    for row in X:
+        s = sum((abs(x) for x in row), arb(0))
+        best = s if s.upper() > best.upper() else best
+    return arb(_upper_float(best))
+
+
+@dataclass(frozen=True)
+class EllipsoidBound:
+    """The outcome of ``EllipsoidUUB.bound`` for one P (floats: a hint; rational P: the proof).
+
+    On {V ≤ c2}, V = yᵀPy, y = ξ − ξ*: V' ≤ −κ_eff V + 2b√V, so V' < 0 on {c1 ≤ V ≤ c2} with
+    c1 = ((1 + ε) 2b/κ_eff)², and √V − 2b/κ_eff decays at least like e^(−κ_eff t/2)."""
+
+    holds: bool
+    detail: str
+    c1: float = math.inf
+    c2: float = 0.0
+    kappa: float = 0.0
+    kappa_eff: float = 0.0
+    b: float = 0.0
+    eta: float = math.inf
+    t1: float = math.inf
+    c1_exact: sp.Rational | None = None
+    c2_exact: sp.Rational | None = None
+
+
+class EllipsoidUUB:
+    """Prop. 8's ultimate bound about the loop's own rest point ξ*, by matrix inequalities.
+
+    The uncompensated gravity −B u* is a *constant* input: it moves the equilibrium rather than
+    acting as a disturbance. So the loop ξ' = F1(ξ) + G(ξ)(δ − δ0), F1 = F0 + G δ0, is written about
+    a rational ξ* ≈ its rest point (a float root only proposes ξ*; the residual r = F1(ξ*) is kept,
+    exact in balls), y = ξ − ξ*, V = yᵀPy. On the convex set {V ≤ c2} (which holds the initial ball
+    ‖ξ‖ ≤ r0 when √c2 ≥ √λ_max r0 + ‖ξ*‖_P):
+    (i)   F1(ξ* + y) = r + J y, row j of J the gradient of F1_j at a point of the segment [ξ*, ξ* + y]
+          (mean value theorem), inside the box hull B of the set; J lies in the interval Jacobian on B;
+    (ii)  yᵀ(−(JᵀP + PJ))y ≥ yᵀMy, M = Hm − diag(Σ_b R_ab) for the ball matrix Hm ± R enclosing
+          −(JᵀP + PJ) over that interval Jacobian (|yᵀΔy| ≤ Σ_a y_a² Σ_b R_ab);
+    (iii) M − κP ≻ 0 by interval LDLᵀ;
+    (iv)  |2yᵀPGδ| ≤ 2√V σ‖δ‖ with σ² ≥ λ_max(GᵀPG) on B (Cauchy–Schwarz in P's inner product;
+          Gershgorin), ‖δ − δ0‖ ≤ d_rest + k_f2‖q'‖ (Eq. (74)) and ‖q' − q'*‖ ≤ ρ√V, ρ² ≥ λ_max of
+          the velocity block of P⁻¹; |2yᵀPr| ≤ 2√V ‖r‖_P.
+    So −V' ≥ κ_eff V − 2b√V with κ_eff = κ − 2σk_f2ρ and b = σ(d_rest + k_f2‖q'*‖) + ‖r‖_P.
+    The ultimate set is the ellipsoid {(ξ − ξ*)ᵀP(ξ − ξ*) ≤ c1} — shifted, not around 0 — so η
+    (Euclidean, Prop. 8) is ‖ξ*‖ + √(c1/λ_min(P)), and per coordinate ξ*_i ± √(c1 (P⁻¹)_ii).
+    No box is subdivided: one interval Jacobian of the field (and of G) on one box.
+    """
+
+    PREC = 212
+    EPS = sp.Rational(1, 20)  # c1 is 5 % (in √V) above the limit level, so t1 is finite
+
+    def __init__(self, sys_: UUBSystem) -> None:
+        from flint import ctx
+        from scipy.optimize import fsolve
+
+        from nlverify.theory.balls import MatrixArbEvaluator, TaylorArbEvaluator, ball_matrix
+
+        xi = sys_.coords.xi
+        self.sys, self.xi, self.k = sys_, xi, len(xi)
+        delta0 = sys_.delta0 if sys_.delta0 is not None else sp.zeros(sys_.G.cols, 1)
+        F1 = sys_.F0 + sys_.G * delta0
+        f = sp.lambdify(xi, list(F1), "numpy")
+        with np.errstate(all="ignore"):
+            root, info, ok, _ = fsolve(lambda x: np.array(f(*x), dtype=float), np.zeros(self.k), full_output=True)
+        if ok != 1 or not np.all(np.isfinite(root)) or np.linalg.norm(root) > 1e3:
+            root = np.zeros(self.k)
+        # components that are exactly 0 at the rest point (velocities) stay exactly 0
+        self.center = tuple(sp.Integer(0) if abs(v) < 1e-12 else _rationalize(float(v)) for v in root)
+        at_center = dict(zip(xi, self.center))
+        shift = {s: c + s for s, c in zip(xi, self.center)}
+        self.F = F1.xreplace(shift)
+        self.G = sys_.G.xreplace(shift)
+        old, ctx.prec = ctx.prec, self.PREC
+        try:
+            self.r = [row[0] for row in ball_matrix(F1.xreplace(at_center))]
+            self.grads = [TaylorArbEvaluator(fj, xi, order=1) for fj in self.F]
+            self.G_ev = MatrixArbEvaluator(self.G, xi)
+            zero = [arb(0)] * self.k
+            self.A = np.array([[float(g.mid()) for g in ev.at(zero)[1]] for ev in self.grads])
+        finally:
+            ctx.prec = old
+        self.dq = list(sys_.dq_index)
+        self.dq_center = math.sqrt(sum(float(self.center[i]) ** 2 for i in self.dq))
+
+    # the bound for one P ---------------------------------------------------------------------------
+    def bound(self, P, r0: float, mu=None, kappa_slack=(1e-3, 1e-2, 0.1)) -> EllipsoidBound:
+        """The ultimate level c1 for V = yᵀPy and initial ball r0. P rational with exact eigenvalue
+        bounds mu = (μ_min, μ_max) (the proof), or a float matrix (a hint for choosing P)."""
+        from flint import ctx
+
+        old, ctx.prec = ctx.prec, self.PREC
+        try:
+            return self._bound(P, r0, mu, kappa_slack)
+        finally:
+            ctx.prec = old
+
+    def _bound(self, P, r0, mu, kappa_slack) -> EllipsoidBound:
+        k = self.k
+        exact = mu is not None
+        if exact:
+            Pm = sp.Matrix(P)
+            Pb = [[_fq_ball(Pm[a, b]) for b in range(k)] for a in range(k)]
+            Pinv_m = Pm.inv()
+            Pinv = [[_fq_ball(Pinv_m[a, b]) for b in range(k)] for a in range(k)]
+            mu_min, mu_max = _fq_ball(mu[0]), _fq_ball(mu[1])
+            Pf = np.array(Pm.evalf(20), dtype=float)
+        else:
+            Pf = np.asarray(P, dtype=float)
+            Pb = [[arb(float(Pf[a, b])) for b in range(k)] for a in range(k)]
+            Pinv_f = np.linalg.inv(Pf)
+            Pinv = [[arb(float(Pinv_f[a, b])) for b in range(k)] for a in range(k)]
+            ev = np.linalg.eigvalsh(Pf)
+            if ev.min() <= 0:
+                return EllipsoidBound(False, "P is not positive definite")
+            mu_min, mu_max = arb(float(ev.min())), arb(float(ev.max()))
+        cen = [_ball(c) for c in self.center]
+        norm_c = sum((cen[a] * Pb[a][b] * cen[b] for a in range(k) for b in range(k)), arb(0))
+        norm_c = arb(_upper_float(norm_c)).sqrt() if float(norm_c.upper()) > 0 else arb(0)
+        root_c2 = mu_max.sqrt() * _ball(sp.Rational(Fraction(r0))) + norm_c
+        c2f = _upper_float(root_c2 * root_c2)
+        c2 = _ceil_rational(c2f) if exact else c2f
+        c2b = _ball(c2)
+        hull = [_upper_float((c2b * Pinv[i][i]).sqrt()) for i in range(k)]
+        box = [arb(0, h) for h in hull]
+        # (i) interval Jacobian on the hull box, (ii) M = Hm - diag(row sums of R)
+        J = [ev.at(box)[1] for ev in self.grads]
+        if not all(x.is_finite() for row in J for x in row):
+            return EllipsoidBound(False, "the field's Jacobian is not bounded on the box hull of {V <= c2}")
+        Jm = [[arb(x.mid()) for x in row] for row in J]
+        PJ = [[sum((Pb[a][j] * Jm[j][b] for j in range(k)), arb(0)) for b in range(k)] for a in range(k)]
+        M = [[-(PJ[a][b] + PJ[b][a]) for b in range(k)] for a in range(k)]
+        # J = Jm + sum rho_jb theta_jb e_j e_b' (|theta| <= 1): each term of -(J'P + PJ) is bounded by
+        # |2 (p_j'y) y_b| rho_jb <= rho_jb (t (p_j'y)^2 + y_b^2 / t), p_j = P e_j, t balanced in P's metric
+        for j in range(k):
+            for bb in range(k):
+                rad = arb(_up(float(J[j][bb].rad())) + _up(abs(float(J[j][bb].mid()) - float(Jm[j][bb].mid()))))
+                if float(rad.upper()) == 0:
+                    continue
+                t = arb(math.sqrt(max(float(Pinv[bb][bb].mid()), 1e-300) / max(float(Pb[j][j].mid()), 1e-300)))
+                for a in range(k):
+                    for c in range(k):
+                        M[a][c] = M[a][c] - rad * t * Pb[a][j] * Pb[c][j]
+                M[bb][bb] = M[bb][bb] - rad / t
+        # the friction part of the inputs, |delta_f| <= k_f2 |q'|, in the matrix too:
+        # 2 |G'Py| k_f2 |y_dq| <= t y'PGG'Py + (k_f2^2 / t) |y_dq|^2 (when q'* = 0)
+        Gb = self.G_ev.at(box)
+        n = len(Gb[0])
+        PG = [[sum((Pb[a][j] * Gb[j][b] for j in range(k)), arb(0)) for b in range(n)] for a in range(k)]
+        X = [[sum((Gb[j][a] * PG[j][b] for j in range(k)), arb(0)) for b in range(n)] for a in range(n)]
+        sigma = _gershgorin_upper(X).sqrt()
+        kf2 = _ball(self.sys.k_f2)
+        friction_in_matrix = self.sys.k_f2 != 0 and self.dq_center == 0
+        if friction_in_matrix:
+            U = [[sum((PG[a][i] * PG[c][i] for i in range(n)), arb(0)) for c in range(k)] for a in range(k)]
+            rho_f = _gershgorin_upper([[Pinv[a][c] for c in self.dq] for a in self.dq]).sqrt()
+            t = arb(float((kf2 * rho_f / sigma).mid())) if sigma > 0 else arb(1)
+            for a in range(k):
+                rowsum = sum((arb(U[a][c].rad()) for c in range(k)), arb(0))
+                for c in range(k):
+                    M[a][c] = M[a][c] - t * (arb(U[a][c].mid()) + (rowsum if a == c else arb(0)))
+            for i in self.dq:
+                M[i][i] = M[i][i] - kf2 * kf2 / t
+        # (iii) kappa: a float generalized eigenvalue proposes, interval LDL' proves
+        Mf = np.array([[float(x.mid()) for x in row] for row in M])
+        try:
+            Li = np.linalg.inv(np.linalg.cholesky(Pf))
+            lam = float(np.linalg.eigvalsh(Li @ ((Mf + Mf.T) / 2) @ Li.T).min())
+        except np.linalg.LinAlgError:
+            return EllipsoidBound(False, "P is not positive definite (floats)")
+        if not lam > 0:
+            return EllipsoidBound(False, f"the quadratic part is not definite on the box hull of {{V <= c2}} "
+                                  f"(float estimate of its level against P: {lam:.3g})", c2=float(c2))
+        kappa = None
+        for slack in kappa_slack:
+            kap = arb(float(_rationalize(lam * (1 - slack))))
+            if interval_positive_definite([[M[a][b] - kap * Pb[a][b] for b in range(k)] for a in range(k)]):
+                kappa = kap
+                break
+        if kappa is None:
+            return EllipsoidBound(False, f"M - kappa P > 0 not proven (float kappa about {lam:.3g})", c2=float(c2))
+        # (iv) the bounded inputs
+        rho = _gershgorin_upper([[Pinv[a][b] for b in self.dq] for a in self.dq]).sqrt() if self.dq else arb(0)
+        r_P = sum((self.r[a] * Pb[a][b] * self.r[b] for a in range(k) for b in range(k)), arb(0))
+        r_P = arb(_upper_float(r_P)).sqrt() if float(r_P.upper()) > 0 else arb(0)
+        kappa_eff = kappa if friction_in_matrix else kappa - 2 * sigma * kf2 * rho
+        if not kappa_eff > 0:
+            return EllipsoidBound(False, "the friction bound k_f2 |q'| uses up the decay rate "
+                                  f"(kappa = {float(kappa.mid()):.4g}, 2 sigma k_f2 rho = "
+                                  f"{float((2 * sigma * kf2 * rho).mid()):.4g})", c2=float(c2))
+        b = sigma * (_ball(self.sys.d_rest) + kf2 * arb(_up(self.dq_center))) + r_P
+        s_star = 2 * b / kappa_eff
+        c1f = _upper_float(((1 + _ball(self.EPS)) * s_star) ** 2)
+        c1 = _ceil_rational(c1f) if exact else c1f
+        c1b = _ball(c1)
+        if not c1b < c2b:
+            return EllipsoidBound(False, f"the ultimate level c1 = {c1f:.4g} is not below c2 = {float(c2):.4g}: the "
+                                  "bounded inputs are too large for these gains on this ball", c1=c1f, c2=float(c2),
+                                  kappa=float(kappa.mid()), kappa_eff=float(kappa_eff.lower()), b=float(b.upper()))
+        eta = _upper_float(arb(_up(math.sqrt(sum(float(c) ** 2 for c in self.center)) * (1 + 1e-12)))
+                           + (c1b / mu_min).sqrt())
+        # sqrt(V) - s* <= (sqrt(V0) - s*) exp(-kappa_eff t / 2): the time to reach sqrt(c1)
+        t1 = _upper_float(2 / kappa_eff * ((c2b.sqrt() - s_star) / (c1b.sqrt() - s_star)).log())
+        friction_note = ", the friction's k_f2 |q'| in M" if friction_in_matrix else ""
+        detail = (f"-V' >= kappa_eff V - 2 b sqrt(V) on {{V <= {c2}}} (y = x - x*, V = y'Py): kappa = "
+                  f"{float(kappa.lower()):.4g} with M - kappa P > 0 (interval LDL'; M from the interval Jacobian "
+                  f"on the box hull{friction_note}), kappa_eff >= {float(kappa_eff.lower()):.4g}, "
+                  f"b = sigma (d + k_f2 |q'*|) + |r|_P <= {float(b.upper()):.4g} (sigma^2 >= lambda_max(G'PG) = "
+                  f"{float((sigma * sigma).upper()):.4g}, |r|_P <= {float(r_P.upper()):.3g}); so V' < 0 on "
+                  f"{{{c1} <= V <= {c2}}}")
+        return EllipsoidBound(True, detail, c1f, float(c2), float(kappa.lower()), float(kappa_eff.lower()),
+                              float(b.upper()), eta, t1, c1 if exact else None, c2 if exact else None)
+
+    # choosing P -----------------------------------------------------------------------------------
+    def weights(self, r0: float, objective=None, seconds: float = math.inf) -> tuple[np.ndarray | None, EllipsoidBound | None]:
+        """W = diag(w) for AᵀP + PA = −W (A the Jacobian at ξ*) minimizing the estimated η (or
+        ``objective(bound, P)``): block weights from {0.01, ..., 100}⁴, then a coordinate-wise
+        refinement. Floats only: the proof decides."""
+        import itertools
+
+        score_of = objective or (lambda bd, P: bd.eta)
+        n = self.k // 4
+        deadline = time.process_time() + seconds
+
+        def score(w):
+            try:
+                P = float_lyapunov(self.A, w)
+                bd = self.bound(P, r0)
+            except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                return math.inf, None
+            return (score_of(bd, P) if bd.holds else math.inf), bd
+
+        best, best_s, best_bd = None, math.inf, None
+        for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=4):
+            if time.process_time() > deadline:
+                break
+            w = np.repeat(np.array(w), n)
+            s, bd = score(w)
+            if s < best_s:
+                best, best_s, best_bd = w, s, bd
+        if best is None:
+            return None, None
+        for _ in range(3):
+            improved = False
+            for i in range(self.k):
+                for f in (0.1, 0.3, 3.0, 10.0):
+                    if time.process_time() > deadline:
+                        break
+                    w = best.copy()
+                    w[i] *= f
+                    s, bd = score(w)
+                    if s < best_s * (1 - 1e-6):
+                        best, best_s, best_bd, improved = w, s, bd, True
+            if not improved:
+                break
+        return best, best_bd
+
+
+def _ceil_rational(x: float) -> sp.Rational:
+    """A rational ≥ x with 7 significant digits."""
+    scale = 10 ** (6 - int(math.floor(math.log10(abs(x))))) if x > 0 else 1
+    return sp.Rational(int(math.ceil(x * scale)) + 1, scale)
+
+
+def _group_bounds(c1: sp.Rational, P: sp.Matrix, center, names) -> dict[str, float]:
+    """Per group of coordinates (plant e, e' / observer or filter states): ‖x_g‖ ≤ ‖x*_g‖ +
+    √(c1 λ_max((P⁻¹)_gg)) on the ellipsoid {(x − x*)ᵀP(x − x*) ≤ c1} (Gershgorin, exact rationals)."""
+    Pinv = sp.Matrix(P).inv()
+    k = len(names)
+    half = k // 2
+    out = {}
+    for label, idx in (("plant (first half of x)", range(half)), ("controller (second half of x)", range(half, k))):
+        idx = list(idx)
+        top = max(sum(abs(Pinv[a, b]) for b in idx) for a in idx)
+        c_norm = math.sqrt(sum(float(center[i]) ** 2 for i in idx))
+        out[label + ": " + ", ".join(names[i] for i in idx)] = _up(c_norm * (1 + 1e-12) + _up(
+            float(_fq_ball(c1 * top).sqrt().upper())))
+    return out
+
+
+def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float, seconds: float, t0: float) -> UUBProof:
+    """UUB by ``EllipsoidUUB``: P chosen on floats for the smallest η, then the bound with P rational."""
+    name = "V' < 0 outside an ellipsoid about the rest point (matrix bounds)"
+    try:
+        E = EllipsoidUUB(sys_)
+        weights, hint = E.weights(r0, seconds=seconds)
+        if weights is None:
+            return UUBProof(None, (Step(name, None, "no Lyapunov weight tried gives a float estimate of the bound with "
+                                        "c1 < c2 (the interval Jacobian on the hull of the initial level set is too "
+                                        "wide, or the inputs too large)"),))
+        A = sp.Matrix(E.A.tolist())
+        Q = quadratic_v(A, sys_.coords.xi, weights, why="P proposed at the rest point")
+    except Refused as exc:
+        return UUBProof(None, (Step(name, None, str(exc)),))
+    except Unsupported as exc:
+        return UUBProof(None, (Step(name, None, f"interval evaluation: {exc}"),))
+    bd = E.bound(Q.P, r0, (Q.mu_min, Q.mu_max))
+    if not bd.holds:
+        return UUBProof(None, (Step(name, None, f"with P rational: {bd.detail}"),))
+    names = list(sys_.coords.names)
+    center = E.center
+    y = [s - c for s, c in zip(sys_.coords.xi, center)]
+    V = sp.expand((sp.Matrix(y).T * sp.Matrix(Q.P) * sp.Matrix(y))[0])
+    c1, c2 = bd.c1_exact, bd.c2_exact
+    Pinv = sp.Matrix(Q.P).inv()
+    box = []
+    for i, nm in enumerate(names):
+        h = _up(float(_fq_ball(c1 * Pinv[i, i]).sqrt().upper()))
+        lo, hi = _down(float(center[i]) - h), _up(float(center[i]) + h)
+        box.append(f"{nm} in [{lo:.4g}, {hi:.4g}]")
+    steps = (
+        Step("V = (x - x*)'P(x - x*) positive definite", True,
+             f"x* = ({', '.join(format_expr(c) for c in center)}) rational, near the rest point of the loop without "
+             f"u* (a float root proposes it; the residual F(x*) is kept as a bounded term); P from A'P + PA = -W at "
+             f"x*, W = diag{_weights_text(weights)} chosen on float estimates of eta, rounded; {Q.pd}"),
+        Step("initial ball inside {V <= c2}", True,
+             f"sqrt(c2) >= sqrt(lambda_max(P)) r0 + |x*|_P with lambda_max(P) <= {Q.mu_max} (exact LDL'), r0 = {r0:g}"),
+        Step(name, True, bd.detail),
+        Step("ultimate bound", True,
+             f"{{V <= {c1}}} ⊆ {{|x| <= {bd.eta:.6g}}} (|x*| + sqrt(c1 / lambda_min(P)), lambda_min(P) >= {Q.mu_min}); "
+             f"{{V <= {c2}}} is invariant and {{V <= {c1}}} is reached within t1 <= {bd.t1:.4g} s "
+             "(sqrt(V) - 2b/kappa_eff decays at least like exp(-kappa_eff t / 2)) and never left"),
+    )
+    evidence = {"coordinates": sys_.coords.meaning, "bounded_inputs": list(sys_.inputs),
+                "method": "ellipsoid about the rest point: interval Jacobian on the box hull of {V <= c2}, "
+                          "matrix bounds (no box cover)",
+                "center": [format_expr(c) for c in center],
+                "P": [[str(v) for v in row] for row in Q.P.tolist()], "V": format_expr(V),
+                "c1": str(c1), "c2": str(c2), "eta": bd.eta, "initial_radius": float(r0),
+                "t1_bound": bd.t1, "decay_rate": bd.kappa_eff, "kappa": bd.kappa, "b": bd.b,
+                "ultimate_box": ", ".join(box),
+                "eta_groups": {k: round(v, 6) for k, v in _group_bounds(c1, Q.P, center, names).items()},
+                "annulus": f"{{{c1} <= V <= {c2}}}", "boxes": 0, "time_s": round(time.perf_counter() - t0, 2)}
+    return UUBProof(True, steps, c1, c2, bd.eta, float(r0), bd.kappa_eff, 0, evidence)

@@ -1,0 +1,153 @@
+"""Proposition 8's ultimate bound by ``EllipsoidUUB`` (V about the rest point, matrix bounds).
+
+Against independent truth: linear systems with a bounded input whose exact ultimate sets are known
+by hand, the shipped pendulum claim re-checked with an own float simulation (the proven set must
+contain every simulated tail and not be far larger), and claims that must not pass.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from nlverify.claims.registry import lookup
+from nlverify.spec.loader import load_spec
+from nlverify.theory import energy_regions as R
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _system(F0, G, xi, delta0, d_rest, k_f2=0, dq_index=()):
+    coords = R.Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))), "test")
+    from flint import arb
+
+    return R.UUBSystem(coords, sp.Matrix(F0), sp.Matrix(G), arb(0), sp.Rational(k_f2), tuple(dq_index), (),
+                       sp.Matrix(delta0), sp.Rational(d_rest))
+
+
+def _rational_P(P):
+    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: R._rationalize(float(P[min(i, j), max(i, j)])))
+    return Pr, (R._eig_bound(Pr, False), R._eig_bound(Pr, True))
+
+
+def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
+    # x' = -a x + c + delta, |delta| <= d: every solution ends in |x - c/a| <= d/a, and no smaller set
+    # (delta = +-d constant has the rest points c/a +- d/a). With V = (x - x*)^2 the bound is
+    # V' <= -2a V + 2 d sqrt(V): the proof gives sqrt(c1) = (1 + eps) d/a (eps = 5 %, kappa slack 0.1 %).
+    x = sp.Symbol("x", real=True)
+    a, c, d = 3, sp.Rational(6, 5), sp.Rational(1, 2)
+    E = R.EllipsoidUUB(_system([-a * x], [[1]], [x], [c], d))
+    assert abs(float(E.center[0]) - 0.4) < 1e-8
+    bd = E.bound(sp.Matrix([[1]]), 1.0, (sp.Integer(1), sp.Integer(1)))
+    assert bd.holds, bd.detail
+    half = math.sqrt(bd.c1)
+    assert d / a <= half <= 1.06 * d / a
+    assert abs(bd.kappa - 2 * a) < 0.01 * a
+    # the initial ball |x| <= 1 around 0 lies in {V <= c2}: sqrt(c2) >= 1 + |x*|
+    assert math.sqrt(bd.c2) >= 1 + 0.4
+    # eta = |x*| + sqrt(c1); t1 from sqrt(V) - s* <= (sqrt(V0) - s*) exp(-a t)
+    assert abs(bd.eta - (0.4 + half)) < 1e-6
+    s_star = float(d) / a
+    assert bd.t1 >= math.log((math.sqrt(bd.c2) - s_star) / (half - s_star)) / a * 0.99
+
+
+def test_damped_oscillator_bound_contains_the_constant_input_rest_points():
+    # x1' = x2, x2' = -x1 - 3 x2 + delta (overdamped: the impulse response is positive, so the exact
+    # ultimate bound on |x1| for |delta| <= d is d / k = d, reached by delta = +-d constant)
+    x1, x2 = sp.symbols("x1 x2", real=True)
+    d = sp.Rational(1, 4)
+    E = R.EllipsoidUUB(_system([x2, -x1 - 3 * x2], [[0], [1]], [x1, x2], [0], d))
+    A = np.array([[0.0, 1.0], [-1.0, -3.0]])
+    best = math.inf
+    for w in ((1, 1), (1, 0.1), (10, 1), (1, 10)):
+        P, mu = _rational_P(R.float_lyapunov(A, w))
+        bd = E.bound(P, 5.0, mu)  # a linear loop: c1 does not depend on the initial ball
+        assert bd.holds, bd.detail
+        Pf = np.array(P, dtype=float)
+        for sign in (1, -1):  # the rest points (+-d, 0) lie in the proven ultimate set
+            y = np.array([sign * float(d), 0.0])
+            assert y @ Pf @ y <= bd.c1
+        half_x1 = math.sqrt(bd.c1 * np.linalg.inv(Pf)[0, 0])
+        assert half_x1 >= float(d)
+        best = min(best, half_x1 / float(d))
+    print(f"damped oscillator: best proven |x1| bound / exact d = {best:.3g}")
+    assert best < 6  # a quadratic V is within a small factor of the exact bound here
+
+
+def test_friction_term_uses_up_the_decay_when_it_exceeds_the_damping():
+    # x' = v, v' = -x - v + delta, |delta| <= k_f2 |v|: with k_f2 = 5 the input can undo the damping
+    # (v' = -x + 4v for delta = 5v is unstable), so no bound may hold
+    x, v = sp.symbols("x v", real=True)
+    E = R.EllipsoidUUB(_system([v, -x - v], [[0], [1]], [x, v], [0], sp.Rational(1, 10), k_f2=5, dq_index=(1,)))
+    A = np.array([[0.0, 1.0], [-1.0, -1.0]])
+    for w in ((1, 1), (1, 10), (10, 1), (1, 0.1)):
+        P, mu = _rational_P(R.float_lyapunov(A, w))
+        assert not E.bound(P, 1.0, mu).holds
+
+
+def _pendulum(T: float):
+    """The shipped pendulum by hand: u = -7 e_hat' - 30 e_hat (no u*), friction 0.1 q', constant load T."""
+    def rhs(t, x):
+        e, de, eh, deh = x
+        return [de, -7 * deh - 30 * eh - 9.81 * math.sin(0.785 + e) - 0.1 * de - T, deh,
+                400 * (e - eh) + 40 * (de - deh)]
+    return rhs
+
+
+def _shipped_uub():
+    spec = load_spec(ROOT / "specs" / "pendulum-pd-observer.toml")
+    claim = next(c for c in spec.claims if c.id == "ultimate-bound")
+    return lookup(claim.kind).check(spec.model, claim)
+
+
+def test_shipped_pendulum_claim_against_simulation():
+    f = _shipped_uub()
+    assert f.holds is True, f.reason
+    ev = f.evidence
+    assert "ellipsoid" in ev["method"]
+    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
+    xc = np.array([float(sp.Rational(v)) for v in ev["center"]])
+    c1, c2, t1 = float(sp.Rational(ev["c1"])), float(sp.Rational(ev["c2"])), ev["t1_bound"]
+    # the initial ball |x| <= 1 lies in {V <= c2}
+    assert (math.sqrt(np.linalg.eigvalsh(P).max()) + math.sqrt(xc @ P @ xc)) ** 2 <= c2 * (1 + 1e-9)
+    # the rest points for constant loads T in [-0.5, 0.5] (hand: 30 e + 9.81 sin(q_d + e) = -T)
+    rest = {T: brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -1, 1) for T in (-0.5, 0.0, 0.5)}
+    for e in rest.values():
+        y = np.array([e, 0, e, 0]) - xc
+        assert y @ P @ y <= c1
+    true_eta = max(math.sqrt(2) * abs(e) for e in rest.values())
+    true_e = max(abs(e) for e in rest.values())
+    rng = np.random.default_rng(11)
+    for k in range(6):
+        d = rng.normal(size=4)
+        x0 = d / np.linalg.norm(d) * rng.uniform(0.6, 1.0)
+        T = 0.5 if k % 2 else -0.5
+        sol = solve_ivp(_pendulum(T), (0, t1 + 1), x0, method="LSODA", rtol=1e-8, atol=1e-10, max_step=0.01)
+        y = sol.y - xc[:, None]
+        V = np.einsum("it,ij,jt->t", y, P, y)
+        assert V.max() <= c2 * (1 + 1e-9)
+        after = sol.t >= t1
+        assert V[after].max() <= c1  # inside the ultimate set from t1 on
+        assert np.linalg.norm(sol.y[:, after], axis=0).max() <= ev["eta"]
+    # not far larger than the truth: measured eta / true 5.44 / 0.28 = 19 (dominated by e_hat', the
+    # fast observer coordinate); on |e| itself 0.31 / 0.198 = 1.6
+    box_e = float(ev["ultimate_box"].split("e1 in [")[1].split(",")[0])
+    assert ev["eta"] / true_eta < 25
+    assert abs(box_e) / true_e < 2
+    assert ev["t1_bound"] < 60
+
+
+@pytest.mark.parametrize("name, T", [("pendulum-pd-observer-uub-too-tight.toml", 0.5),
+                                     ("pendulum-pd-observer-uub-large-load.toml", 40.0)])
+def test_claims_below_the_true_offset_never_pass(name, T):
+    spec = load_spec(ROOT / "tests" / "specs" / "negative" / name)
+    claim = spec.claims[0]
+    f = lookup(claim.kind).check(spec.model, claim)
+    assert f.holds is not True
+    # independent truth: a constant load's rest point already lies outside the claimed ball
+    e = brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -3, 1)
+    assert math.sqrt(2) * abs(e) > claim.options["eta_at_most"]
