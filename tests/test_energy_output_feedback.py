@@ -201,8 +201,10 @@ def test_uub_bound_is_consistent_with_simulation():
     f = lookup(claim.kind).check(spec.model, claim)
     assert f.holds is True, f.reason
     ev = f.evidence
-    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
-    c1, c2 = float(sp.Rational(ev["c1"])), float(sp.Rational(ev["c2"]))
+    # the first stage (whose {V <= c2} holds the initial ball) when the proof ran in stages
+    first = ev["stages"][0] if "stages" in ev else ev
+    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in first["P"]]), dtype=float)
+    c1, c2 = float(sp.Rational(first["c1"])), float(sp.Rational(first["c2"]))
     # V = (x - x*)'P(x - x*) about the evidence's centre (0 for the annulus cover)
     xc = np.array([float(sp.Rational(v)) for v in ev.get("center", ["0"] * 4)])
     assert c1 < c2 and ev["eta"] >= math.sqrt(c1 / np.linalg.eigvalsh(P).max())

@@ -36,8 +36,9 @@ def _rational_P(P):
 
 def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
     # x' = -a x + c + delta, |delta| <= d: every solution ends in |x - c/a| <= d/a, and no smaller set
-    # (delta = +-d constant has the rest points c/a +- d/a). With V = (x - x*)^2 the bound is
-    # V' <= -2a V + 2 d sqrt(V): the proof gives sqrt(c1) = (1 + eps) d/a (eps = 5 %, kappa slack 0.1 %).
+    # (delta = +-d constant has the rest points c/a +- d/a). With V = (x - x*)^2:
+    # -V' = 2a V - 2 y delta >= 2a V - tau y^2 - d^2/tau = (2a - tau) V - d^2/tau, best at tau = a:
+    # V' < 0 for V > d^2/a^2, i.e. exactly |y| > d/a; the proof adds the 5 % of eps and a grid in tau.
     x = sp.Symbol("x", real=True)
     a, c, d = 3, sp.Rational(6, 5), sp.Rational(1, 2)
     E = R.EllipsoidUUB(_system([-a * x], [[1]], [x], [c], d))
@@ -46,13 +47,13 @@ def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
     assert bd.holds, bd.detail
     half = math.sqrt(bd.c1)
     assert d / a <= half <= 1.06 * d / a
-    assert abs(bd.kappa - 2 * a) < 0.01 * a
     # the initial ball |x| <= 1 around 0 lies in {V <= c2}: sqrt(c2) >= 1 + |x*|
     assert math.sqrt(bd.c2) >= 1 + 0.4
-    # eta = |x*| + sqrt(c1); t1 from sqrt(V) - s* <= (sqrt(V0) - s*) exp(-a t)
+    # eta = |x*| + sqrt(c1); t1 from V - v* <= (V0 - v*) exp(-kappa t), v* = bd.b
     assert abs(bd.eta - (0.4 + half)) < 1e-6
-    s_star = float(d) / a
-    assert bd.t1 >= math.log((math.sqrt(bd.c2) - s_star) / (half - s_star)) / a * 0.99
+    assert float(d / a) ** 2 <= bd.b <= 1.003 * float(d / a) ** 2  # tau on a grid, kappa 0.1 % slack
+    assert bd.t1 >= math.log((bd.c2 - bd.b) / (bd.c1 - bd.b)) / bd.kappa_eff * 0.999
+    assert 0.99 * a <= bd.kappa <= a
 
 
 def test_damped_oscillator_bound_contains_the_constant_input_rest_points():
@@ -109,11 +110,15 @@ def test_shipped_pendulum_claim_against_simulation():
     assert f.holds is True, f.reason
     ev = f.evidence
     assert "ellipsoid" in ev["method"]
-    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
+    def matrix(rows):
+        return np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in rows]), dtype=float)
+
+    P, P0 = matrix(ev["P"]), matrix(ev["stages"][0]["P"])  # the last stage's V, the first stage's
     xc = np.array([float(sp.Rational(v)) for v in ev["center"]])
-    c1, c2, t1 = float(sp.Rational(ev["c1"])), float(sp.Rational(ev["c2"])), ev["t1_bound"]
-    # the initial ball |x| <= 1 lies in {V <= c2}
-    assert (math.sqrt(np.linalg.eigvalsh(P).max()) + math.sqrt(xc @ P @ xc)) ** 2 <= c2 * (1 + 1e-9)
+    c1, t1 = float(sp.Rational(ev["c1"])), ev["t1_bound"]
+    c2 = float(sp.Rational(ev["stages"][0]["c2"]))
+    # the initial ball |x| <= 1 lies in the first stage's {V <= c2}
+    assert (math.sqrt(np.linalg.eigvalsh(P0).max()) + math.sqrt(xc @ P0 @ xc)) ** 2 <= c2 * (1 + 1e-9)
     # the rest points for constant loads T in [-0.5, 0.5] (hand: 30 e + 9.81 sin(q_d + e) = -T)
     rest = {T: brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -1, 1) for T in (-0.5, 0.0, 0.5)}
     for e in rest.values():
@@ -128,16 +133,16 @@ def test_shipped_pendulum_claim_against_simulation():
         T = 0.5 if k % 2 else -0.5
         sol = solve_ivp(_pendulum(T), (0, t1 + 1), x0, method="LSODA", rtol=1e-8, atol=1e-10, max_step=0.01)
         y = sol.y - xc[:, None]
+        assert np.einsum("it,ij,jt->t", y, P0, y).max() <= c2 * (1 + 1e-9)
         V = np.einsum("it,ij,jt->t", y, P, y)
-        assert V.max() <= c2 * (1 + 1e-9)
         after = sol.t >= t1
         assert V[after].max() <= c1  # inside the ultimate set from t1 on
         assert np.linalg.norm(sol.y[:, after], axis=0).max() <= ev["eta"]
-    # not far larger than the truth: measured eta / true 5.44 / 0.28 = 19 (dominated by e_hat', the
-    # fast observer coordinate); on |e| itself 0.31 / 0.198 = 1.6
+    # not far larger than the truth: measured eta / true 0.89 / 0.28 = 3.2; on |e| itself
+    # 0.229 / 0.198 = 1.15
     box_e = float(ev["ultimate_box"].split("e1 in [")[1].split(",")[0])
-    assert ev["eta"] / true_eta < 25
-    assert abs(box_e) / true_e < 2
+    assert ev["eta"] / true_eta < 4
+    assert abs(box_e) / true_e < 1.3
     assert ev["t1_bound"] < 60
 
 
@@ -151,3 +156,10 @@ def test_claims_below_the_true_offset_never_pass(name, T):
     # independent truth: a constant load's rest point already lies outside the claimed ball
     e = brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -3, 1)
     assert math.sqrt(2) * abs(e) > claim.options["eta_at_most"]
+
+
+def test_coulomb_friction_left_in_the_loop_is_refused_by_the_ellipsoid():
+    # without friction_bound the sign(q') stays in the field: the mean value theorem does not apply
+    x, v = sp.symbols("x v", real=True)
+    with pytest.raises(R.Refused, match="not differentiable"):
+        R.EllipsoidUUB(_system([v, -x - v - sp.sign(v) / 10], [[0], [1]], [x, v], [0], sp.Rational(1, 10)))

@@ -1187,8 +1187,8 @@ def _gershgorin_upper(X) -> arb:
 class EllipsoidBound:
     """The outcome of ``EllipsoidUUB.bound`` for one P (floats: a hint; rational P: the proof).
 
-    On {V ≤ c2}, V = yᵀPy, y = ξ − ξ*: V' ≤ −κ_eff V + 2b√V, so V' < 0 on {c1 ≤ V ≤ c2} with
-    c1 = ((1 + ε) 2b/κ_eff)², and √V − 2b/κ_eff decays at least like e^(−κ_eff t/2)."""
+    On {V ≤ c2}, V = yᵀPy, y = ξ − ξ*: V' ≤ −κ_eff (V − v*) (``b`` holds v*), so V' < 0 on
+    {c1 ≤ V ≤ c2} with c1 = (1 + ε)² v*, and V − v* decays at least like e^(−κ_eff t)."""
 
     holds: bool
     detail: str
@@ -1213,13 +1213,16 @@ class EllipsoidUUB:
     ‖ξ‖ ≤ r0 when √c2 ≥ √λ_max r0 + ‖ξ*‖_P):
     (i)   F1(ξ* + y) = r + J y, row j of J the gradient of F1_j at a point of the segment [ξ*, ξ* + y]
           (mean value theorem), inside the box hull B of the set; J lies in the interval Jacobian on B;
-    (ii)  yᵀ(−(JᵀP + PJ))y ≥ yᵀMy, M = Hm − diag(Σ_b R_ab) for the ball matrix Hm ± R enclosing
-          −(JᵀP + PJ) over that interval Jacobian (|yᵀΔy| ≤ Σ_a y_a² Σ_b R_ab);
+    (ii)  J = Jm + Σ_jb ρ_jb θ_jb e_j e_bᵀ (|θ| ≤ 1), so yᵀ(−(JᵀP + PJ))y ≥ yᵀMy with
+          M = −(JmᵀP + PJm) − Σ_jb ρ_jb (t p_j p_jᵀ + e_b e_bᵀ/t), p_j = P e_j (2|p_jᵀy||y_b| ≤
+          t(p_jᵀy)² + y_b²/t; t = √((P⁻¹)_bb / P_jj) balances the two in P's metric);
     (iii) M − κP ≻ 0 by interval LDLᵀ;
-    (iv)  |2yᵀPGδ| ≤ 2√V σ‖δ‖ with σ² ≥ λ_max(GᵀPG) on B (Cauchy–Schwarz in P's inner product;
-          Gershgorin), ‖δ − δ0‖ ≤ d_rest + k_f2‖q'‖ (Eq. (74)) and ‖q' − q'*‖ ≤ ρ√V, ρ² ≥ λ_max of
-          the velocity block of P⁻¹; |2yᵀPr| ≤ 2√V ‖r‖_P.
-    So −V' ≥ κ_eff V − 2b√V with κ_eff = κ − 2σk_f2ρ and b = σ(d_rest + k_f2‖q'*‖) + ‖r‖_P.
+    (iv)  the inputs: U ≥ PGGᵀP on B (midpoint + row sums of radii), ‖δ − δ0‖ ≤ d + k_f2‖q'‖ (Eq. (74));
+          the friction part 2‖GᵀPy‖k_f2‖y_dq‖ ≤ t yᵀUy + (k_f2²/t)‖y_dq‖² goes into M; the load part by
+          the S-procedure 2d‖GᵀPy‖ ≤ τ yᵀUy + d²/τ, so (iii) is M − κP − τU ≻ 0;
+          |2yᵀPr| ≤ 2√V ‖r‖_P ≤ 2√c2 ‖r‖_P.
+    So −V' ≥ κ(V − v*), v* = (d²/τ + 2‖r‖_P √c2)/κ, on all of {V ≤ c2}: V' < 0 on {c1 ≤ V ≤ c2} for
+    c1 = (1 + ε)² v*, and V − v* ≤ (V0 − v*) e^(−κt) (comparison lemma) bounds t1.
     The ultimate set is the ellipsoid {(ξ − ξ*)ᵀP(ξ − ξ*) ≤ c1} — shifted, not around 0 — so η
     (Euclidean, Prop. 8) is ‖ξ*‖ + √(c1/λ_min(P)), and per coordinate ξ*_i ± √(c1 (P⁻¹)_ii).
     No box is subdivided: one interval Jacobian of the field (and of G) on one box.
@@ -1238,6 +1241,10 @@ class EllipsoidUUB:
         self.sys, self.xi, self.k = sys_, xi, len(xi)
         delta0 = sys_.delta0 if sys_.delta0 is not None else sp.zeros(sys_.G.cols, 1)
         F1 = sys_.F0 + sys_.G * delta0
+        if any(F1.has(fn) for fn in (sp.sign, sp.Abs, sp.Heaviside, sp.Max, sp.Min, sp.floor, sp.ceiling)):
+            # the mean value theorem of (i) needs a differentiable field
+            raise Refused("the loop is not differentiable (friction with sign or |.| left in the loop: give "
+                          "friction_bound to take it out as a bounded input)")
         f = sp.lambdify(xi, list(F1), "numpy")
         with np.errstate(all="ignore"):
             root, info, ok, _ = fsolve(lambda x: np.array(f(*x), dtype=float), np.zeros(self.k), full_output=True)
@@ -1262,18 +1269,20 @@ class EllipsoidUUB:
         self.dq_center = math.sqrt(sum(float(self.center[i]) ** 2 for i in self.dq))
 
     # the bound for one P ---------------------------------------------------------------------------
-    def bound(self, P, r0: float, mu=None, kappa_slack=(1e-3, 1e-2, 0.1)) -> EllipsoidBound:
+    def bound(self, P, r0: float, mu=None, kappa_slack=(1e-3, 1e-2, 0.1), start=None) -> EllipsoidBound:
         """The ultimate level c1 for V = yᵀPy and initial ball r0. P rational with exact eigenvalue
-        bounds mu = (μ_min, μ_max) (the proof), or a float matrix (a hint for choosing P)."""
+        bounds mu = (μ_min, μ_max) (the proof), or a float matrix (a hint for choosing P).
+        ``start = (P0, c0)``: the initial set is the invariant ellipsoid {yᵀP0y ≤ c0} proven by an
+        earlier stage instead of the ball (P0 rational, c0 rational)."""
         from flint import ctx
 
         old, ctx.prec = ctx.prec, self.PREC
         try:
-            return self._bound(P, r0, mu, kappa_slack)
+            return self._bound(P, r0, mu, kappa_slack, start)
         finally:
             ctx.prec = old
 
-    def _bound(self, P, r0, mu, kappa_slack) -> EllipsoidBound:
+    def _bound(self, P, r0, mu, kappa_slack, start=None) -> EllipsoidBound:
         k = self.k
         exact = mu is not None
         if exact:
@@ -1295,8 +1304,16 @@ class EllipsoidUUB:
         cen = [_ball(c) for c in self.center]
         norm_c = sum((cen[a] * Pb[a][b] * cen[b] for a in range(k) for b in range(k)), arb(0))
         norm_c = arb(_upper_float(norm_c)).sqrt() if float(norm_c.upper()) > 0 else arb(0)
-        root_c2 = mu_max.sqrt() * _ball(sp.Rational(Fraction(r0))) + norm_c
-        c2f = _upper_float(root_c2 * root_c2)
+        if start is None:
+            root_c2 = mu_max.sqrt() * _ball(sp.Rational(Fraction(r0))) + norm_c
+            c2f = _upper_float(root_c2 * root_c2)
+        else:
+            # {y'P0y <= c0} ⊆ {y'Py <= lam c0} when lam P0 - P >= 0 (exact LDL' for the proof)
+            P0, c0 = start
+            lam = _containment_factor(sp.Matrix(P0), Pm) if exact else _float_containment(P0, Pf)
+            if lam is None:
+                return EllipsoidBound(False, "the earlier stage's ellipsoid is not proven inside {V <= c2}")
+            c2f = _upper_float(_ball(lam) * _ball(sp.Rational(c0)))
         c2 = _ceil_rational(c2f) if exact else c2f
         c2b = _ball(c2)
         hull = [_upper_float((c2b * Pinv[i][i]).sqrt()) for i in range(k)]
@@ -1329,68 +1346,91 @@ class EllipsoidUUB:
         sigma = _gershgorin_upper(X).sqrt()
         kf2 = _ball(self.sys.k_f2)
         friction_in_matrix = self.sys.k_f2 != 0 and self.dq_center == 0
+        # U >= PGG'P on the box (mid + row sums of the radii): |G'Py|^2 <= y'Uy
+        U = [[sum((PG[a][i] * PG[c][i] for i in range(n)), arb(0)) for c in range(k)] for a in range(k)]
+        U = [[arb(U[a][c].mid()) + (sum((arb(U[a][j].rad()) for j in range(k)), arb(0)) if a == c else arb(0))
+              for c in range(k)] for a in range(k)]
         if friction_in_matrix:
-            U = [[sum((PG[a][i] * PG[c][i] for i in range(n)), arb(0)) for c in range(k)] for a in range(k)]
+            # 2 |G'Py| k_f2 |y_dq| <= t y'Uy + (k_f2^2 / t) |y_dq|^2, t balanced in P's metric
             rho_f = _gershgorin_upper([[Pinv[a][c] for c in self.dq] for a in self.dq]).sqrt()
             t = arb(float((kf2 * rho_f / sigma).mid())) if sigma > 0 else arb(1)
             for a in range(k):
-                rowsum = sum((arb(U[a][c].rad()) for c in range(k)), arb(0))
                 for c in range(k):
-                    M[a][c] = M[a][c] - t * (arb(U[a][c].mid()) + (rowsum if a == c else arb(0)))
+                    M[a][c] = M[a][c] - t * U[a][c]
             for i in self.dq:
                 M[i][i] = M[i][i] - kf2 * kf2 / t
-        # (iii) kappa: a float generalized eigenvalue proposes, interval LDL' proves
+        # (iii) the load term by the S-procedure: 2 d |G'Py| <= tau |G'Py|^2 + d^2 / tau, so with
+        # M - kappa P - tau U > 0 (interval LDL'): -V' >= kappa V - d^2 / tau - (the sqrt(V) terms).
+        # tau maximizes tau kappa(tau) on floats (a hint); the check decides
+        d = _ball(self.sys.d_rest)
         Mf = np.array([[float(x.mid()) for x in row] for row in M])
+        Uf = np.array([[float(x.mid()) for x in row] for row in U])
         try:
             Li = np.linalg.inv(np.linalg.cholesky(Pf))
-            lam = float(np.linalg.eigvalsh(Li @ ((Mf + Mf.T) / 2) @ Li.T).min())
+            Mt, Ut = Li @ ((Mf + Mf.T) / 2) @ Li.T, Li @ ((Uf + Uf.T) / 2) @ Li.T
+            lam0 = float(np.linalg.eigvalsh(Mt).min())
         except np.linalg.LinAlgError:
             return EllipsoidBound(False, "P is not positive definite (floats)")
-        if not lam > 0:
+        if not lam0 > 0:
             return EllipsoidBound(False, f"the quadratic part is not definite on the box hull of {{V <= c2}} "
-                                  f"(float estimate of its level against P: {lam:.3g})", c2=float(c2))
+                                  f"(float estimate of its level against P: {lam0:.3g})", c2=float(c2))
+        u_top = float(np.linalg.eigvalsh(Ut).max())
+        taus = [0.0] if float(d.upper()) == 0 or u_top <= 0 else [lam0 / u_top * f for f in np.linspace(0.02, 0.98, 49)]
+        tau_f, lam = 0.0, lam0
+        if taus != [0.0]:
+            best = -math.inf
+            for tf in taus:
+                kap = float(np.linalg.eigvalsh(Mt - tf * Ut).min())
+                if tf * kap > best:
+                    best, tau_f, lam = tf * kap, tf, kap
+        tau = arb(tau_f)
         kappa = None
         for slack in kappa_slack:
             kap = arb(float(_rationalize(lam * (1 - slack))))
-            if interval_positive_definite([[M[a][b] - kap * Pb[a][b] for b in range(k)] for a in range(k)]):
+            if interval_positive_definite([[M[a][c] - kap * Pb[a][c] - tau * U[a][c] for c in range(k)]
+                                           for a in range(k)]):
                 kappa = kap
                 break
         if kappa is None:
-            return EllipsoidBound(False, f"M - kappa P > 0 not proven (float kappa about {lam:.3g})", c2=float(c2))
-        # (iv) the bounded inputs
-        rho = _gershgorin_upper([[Pinv[a][b] for b in self.dq] for a in self.dq]).sqrt() if self.dq else arb(0)
-        r_P = sum((self.r[a] * Pb[a][b] * self.r[b] for a in range(k) for b in range(k)), arb(0))
+            return EllipsoidBound(False, f"M - kappa P - tau U > 0 not proven (float kappa about {lam:.3g})", c2=float(c2))
+        # (iv) the remaining terms: friction (when not in M) and the residual, both times sqrt(V)
+        rho = _gershgorin_upper([[Pinv[a][c] for c in self.dq] for a in self.dq]).sqrt() if self.dq else arb(0)
+        r_P = sum((self.r[a] * Pb[a][c] * self.r[c] for a in range(k) for c in range(k)), arb(0))
         r_P = arb(_upper_float(r_P)).sqrt() if float(r_P.upper()) > 0 else arb(0)
         kappa_eff = kappa if friction_in_matrix else kappa - 2 * sigma * kf2 * rho
         if not kappa_eff > 0:
             return EllipsoidBound(False, "the friction bound k_f2 |q'| uses up the decay rate "
                                   f"(kappa = {float(kappa.mid()):.4g}, 2 sigma k_f2 rho = "
                                   f"{float((2 * sigma * kf2 * rho).mid()):.4g})", c2=float(c2))
-        b = sigma * (_ball(self.sys.d_rest) + kf2 * arb(_up(self.dq_center))) + r_P
-        s_star = 2 * b / kappa_eff
-        c1f = _upper_float(((1 + _ball(self.EPS)) * s_star) ** 2)
+        if tau_f > 0:
+            const, lin = d * d / tau, r_P + sigma * kf2 * arb(_up(self.dq_center))
+        else:  # no load term in M: Cauchy-Schwarz, 2 d |G'Py| <= 2 d sigma sqrt(V)
+            const, lin = arb(0), r_P + sigma * (d + kf2 * arb(_up(self.dq_center)))
+        # on {V <= c2}: -V' >= kappa_eff V - const - 2 lin sqrt(c2) = kappa_eff (V - v*)
+        v_star = (const + 2 * lin * c2b.sqrt()) / kappa_eff
+        c1f = _upper_float((1 + _ball(self.EPS)) ** 2 * v_star)
         c1 = _ceil_rational(c1f) if exact else c1f
         c1b = _ball(c1)
         if not c1b < c2b:
             return EllipsoidBound(False, f"the ultimate level c1 = {c1f:.4g} is not below c2 = {float(c2):.4g}: the "
                                   "bounded inputs are too large for these gains on this ball", c1=c1f, c2=float(c2),
-                                  kappa=float(kappa.mid()), kappa_eff=float(kappa_eff.lower()), b=float(b.upper()))
+                                  kappa=float(kappa.mid()), kappa_eff=float(kappa_eff.lower()), b=float(v_star.upper()))
         eta = _upper_float(arb(_up(math.sqrt(sum(float(c) ** 2 for c in self.center)) * (1 + 1e-12)))
                            + (c1b / mu_min).sqrt())
-        # sqrt(V) - s* <= (sqrt(V0) - s*) exp(-kappa_eff t / 2): the time to reach sqrt(c1)
-        t1 = _upper_float(2 / kappa_eff * ((c2b.sqrt() - s_star) / (c1b.sqrt() - s_star)).log())
+        # V - v* <= (V0 - v*) exp(-kappa_eff t): the time to reach c1 from c2
+        t1 = _upper_float(((c2b - v_star) / (c1b - v_star)).log() / kappa_eff)
         friction_note = ", the friction's k_f2 |q'| in M" if friction_in_matrix else ""
-        detail = (f"-V' >= kappa_eff V - 2 b sqrt(V) on {{V <= {c2}}} (y = x - x*, V = y'Py): kappa = "
-                  f"{float(kappa.lower()):.4g} with M - kappa P > 0 (interval LDL'; M from the interval Jacobian "
-                  f"on the box hull{friction_note}), kappa_eff >= {float(kappa_eff.lower()):.4g}, "
-                  f"b = sigma (d + k_f2 |q'*|) + |r|_P <= {float(b.upper()):.4g} (sigma^2 >= lambda_max(G'PG) = "
-                  f"{float((sigma * sigma).upper()):.4g}, |r|_P <= {float(r_P.upper()):.3g}); so V' < 0 on "
-                  f"{{{c1} <= V <= {c2}}}")
+        detail = (f"-V' >= kappa (V - v*) on {{V <= {c2}}} (y = x - x*, V = y'Py): kappa = {float(kappa_eff.lower()):.4g} "
+                  f"with M - kappa P - tau U > 0 (interval LDL'; M from the interval Jacobian on the box hull"
+                  f"{friction_note}; U >= PGG'P, tau = {tau_f:.4g} for the load d = {float(self.sys.d_rest):g}: "
+                  f"2 d |G'Py| <= tau |G'Py|^2 + d^2/tau), v* = (d^2/tau + 2 (|r|_P + ...) sqrt(c2)) / kappa <= "
+                  f"{float(v_star.upper()):.4g} (|r|_P <= {float(r_P.upper()):.3g}); so V' < 0 on {{{c1} <= V <= {c2}}}")
         return EllipsoidBound(True, detail, c1f, float(c2), float(kappa.lower()), float(kappa_eff.lower()),
-                              float(b.upper()), eta, t1, c1 if exact else None, c2 if exact else None)
+                              float(v_star.upper()), eta, t1, c1 if exact else None, c2 if exact else None)
 
     # choosing P -----------------------------------------------------------------------------------
-    def weights(self, r0: float, objective=None, seconds: float = math.inf) -> tuple[np.ndarray | None, EllipsoidBound | None]:
+    def weights(self, r0: float, objective=None, seconds: float = math.inf, start=None,
+                grid=(0.01, 0.1, 1.0, 10.0, 100.0)) -> tuple[np.ndarray | None, EllipsoidBound | None]:
         """W = diag(w) for AᵀP + PA = −W (A the Jacobian at ξ*) minimizing the estimated η (or
         ``objective(bound, P)``): block weights from {0.01, ..., 100}⁴, then a coordinate-wise
         refinement. Floats only: the proof decides."""
@@ -1403,13 +1443,13 @@ class EllipsoidUUB:
         def score(w):
             try:
                 P = float_lyapunov(self.A, w)
-                bd = self.bound(P, r0)
+                bd = self.bound(P, r0, start=start)
             except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
                 return math.inf, None
             return (score_of(bd, P) if bd.holds else math.inf), bd
 
         best, best_s, best_bd = None, math.inf, None
-        for w in itertools.product((0.01, 0.1, 1.0, 10.0, 100.0), repeat=4):
+        for w in itertools.product(grid, repeat=4):
             if time.process_time() > deadline:
                 break
             w = np.repeat(np.array(w), n)
@@ -1432,6 +1472,82 @@ class EllipsoidUUB:
             if not improved:
                 break
         return best, best_bd
+
+    def gramian_candidates(self, r0: float, start=None, seconds: float = math.inf, objective=None):
+        """Float P's of the invariant-ellipsoid family of the linear part: X = P⁻¹ solves
+        (A + α/2)X + X(A + α/2)ᵀ + ggᵀ/α + εI = 0 (g = G at ξ*), the ellipsoid that
+        x' = Ax + gδ, |δ| ≤ 1, keeps for every α in (0, 2 min |Re λ(A)|). Returns the (P, bound)
+        with the smallest estimated η, or (None, None). Floats: the proof decides."""
+        from scipy.linalg import solve_continuous_lyapunov
+
+        score_of = objective or (lambda bd, P: bd.eta)
+        deadline = time.process_time() + seconds
+        ev = np.linalg.eigvals(self.A)
+        if not (ev.real < 0).all():
+            return None, None
+        g = np.array([[float(x.mid()) for x in row] for row in self.G_ev.at([arb(0)] * self.k)])
+        a_max = 2 * float(-ev.real.max())
+        best, best_bd = None, None
+        for frac in np.linspace(0.05, 0.95, 19):
+            for eps in (1e-6, 1e-3):
+                if time.process_time() > deadline:
+                    return best, best_bd
+                alpha = a_max * frac
+                Q = g @ g.T / alpha
+                Q = Q + eps * max(float(np.trace(Q)), 1e-12) * np.eye(self.k)
+                try:
+                    X = solve_continuous_lyapunov(self.A + alpha / 2 * np.eye(self.k), -Q)
+                    X = (X + X.T) / 2
+                    P = np.linalg.inv(X)
+                    P = (P + P.T) / 2
+                    P = P / np.abs(P).max()
+                    bd = self.bound(P, r0, start=start)
+                except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                    continue
+                if bd.holds and (best_bd is None or score_of(bd, P) < score_of(best_bd, best)):
+                    best, best_bd = P, bd
+        return best, best_bd
+
+    def position_reach(self, bd: EllipsoidBound, P) -> float:
+        """Floats (a hint): the largest |x_i| over the ultimate ellipsoid for the position errors (the
+        first quarter of x: e, or q - q_d)."""
+        Pinv = np.linalg.inv(np.array(sp.Matrix(P).evalf(20), dtype=float) if isinstance(P, sp.MatrixBase) else P)
+        return max(abs(float(self.center[i])) + math.sqrt(max(bd.c1, 0.0) * Pinv[i, i]) for i in range(self.k // 4))
+
+
+def _rational_quadratic_v(Pf: np.ndarray, xi) -> QuadraticV:
+    """V = ξᵀPξ with P the float matrix rounded to rationals (8 digits); P ≻ 0 and its eigenvalue
+    bounds exact, as in ``quadratic_v``."""
+    k = Pf.shape[0]
+    P = sp.Matrix(k, k, lambda i, j: _rationalize(float(Pf[min(i, j), max(i, j)])))
+    ok, pd = _positive_definite(P)
+    if not ok:
+        raise Refused(f"the rounded Lyapunov matrix is not positive definite ({pd})")
+    x = sp.Matrix(xi)
+    return QuadraticV(sp.ImmutableMatrix(P), sp.expand((x.T * P * x)[0]), pd, _eig_bound(P, False),
+                      _eig_bound(P, True), "P proposed by the invariant-ellipsoid Gramian at the rest point")
+
+
+def _float_containment(P0, P: np.ndarray) -> float | None:
+    """Floats (a hint): λ_max(P0⁻¹P), the factor with {yᵀP0y ≤ c} ⊆ {yᵀPy ≤ λc}."""
+    P0f = np.array(sp.Matrix(P0).evalf(20), dtype=float)
+    try:
+        Li = np.linalg.inv(np.linalg.cholesky(P0f))
+    except np.linalg.LinAlgError:
+        return None
+    return float(np.linalg.eigvalsh(Li @ P @ Li.T).max()) * (1 + 1e-9)
+
+
+def _containment_factor(P0: sp.Matrix, P: sp.Matrix) -> sp.Rational | None:
+    """A rational λ with λP0 − P ≻ 0 (exact LDLᵀ over QQ; a float eigenvalue proposes λ)."""
+    lam = _float_containment(P0, np.array(P.evalf(20), dtype=float))
+    if lam is None:
+        return None
+    for slack in (1e-6, 1e-3, 1e-1):
+        mu = sp.Rational(Fraction(lam * (1 + slack)).limit_denominator(10**9))
+        if mu > lam and _positive_definite(mu * P0 - P)[0]:
+            return mu
+    return None
 
 
 def _ceil_rational(x: float) -> sp.Rational:
@@ -1456,57 +1572,139 @@ def _group_bounds(c1: sp.Rational, P: sp.Matrix, center, names) -> dict[str, flo
     return out
 
 
+MAX_UUB_STAGES = 4
+
+
+def _stage_v(proposal: np.ndarray, A: sp.Matrix, xi) -> QuadraticV:
+    """The rational V of a float proposal: a full P (Gramian) or weights for A'P + PA = -diag(w)."""
+    if proposal.ndim == 2:
+        return _rational_quadratic_v(proposal, xi)
+    return quadratic_v(A, xi, proposal, why="P proposed at the rest point")
+
+
+def _proposal_text(proposal: np.ndarray) -> str:
+    if proposal.ndim == 2:
+        return "P from the invariant-ellipsoid Gramian of the linear part at x*"
+    return f"P from A'P + PA = -W at x*, W = diag{_weights_text(proposal)}"
+
+
 def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float, seconds: float, t0: float) -> UUBProof:
-    """UUB by ``EllipsoidUUB``: P chosen on floats for the smallest η, then the bound with P rational."""
+    """UUB by ``EllipsoidUUB``: P chosen on floats for the smallest η, then the bound with P rational.
+
+    Then in stages: the proven ultimate ellipsoid {V_k ≤ c1_k} is invariant, so it can serve as the
+    initial set of a new V_{k+1} (c2_{k+1} = λ c1_k with λP_k − P_{k+1} ≻ 0, exact): its box hull is
+    small, the interval Jacobian nearly the linear one, and the next ultimate set smaller. Each stage
+    is a complete proof; every stage's ellipsoid contains the trajectories from its t1 on, so the
+    ultimate box is their intersection and t1 the sum."""
     name = "V' < 0 outside an ellipsoid about the rest point (matrix bounds)"
+    cpu0 = time.process_time()
+    stages: list[tuple] = []  # (weights, QuadraticV, EllipsoidBound)
     try:
         E = EllipsoidUUB(sys_)
-        weights, hint = E.weights(r0, seconds=seconds)
-        if weights is None:
-            return UUBProof(None, (Step(name, None, "no Lyapunov weight tried gives a float estimate of the bound with "
-                                        "c1 < c2 (the interval Jacobian on the hull of the initial level set is too "
-                                        "wide, or the inputs too large)"),))
         A = sp.Matrix(E.A.tolist())
-        Q = quadratic_v(A, sys_.coords.xi, weights, why="P proposed at the rest point")
+        start = None
+        while len(stages) < MAX_UUB_STAGES:
+            left = seconds - (time.process_time() - cpu0)
+            if left <= 0:
+                break
+            grid = (0.01, 0.1, 1.0, 10.0, 100.0) if not stages else (0.01, 1.0, 100.0)
+            weights, hint = E.weights(r0, seconds=left / 2, start=start, grid=grid)
+            gram, gram_hint = E.gramian_candidates(r0, start=start, seconds=left / 2)
+            if gram is not None and (hint is None or gram_hint.eta < hint.eta):
+                weights, hint = gram, gram_hint  # a full float P, not weights
+            if weights is None:
+                if not stages:
+                    return UUBProof(None, (Step(name, None, "no Lyapunov weight tried gives a float estimate of the "
+                                                "bound with c1 < c2 (the interval Jacobian on the hull of the initial "
+                                                "level set is too wide, or the inputs too large)"),))
+                break
+            if stages and not hint.eta < 0.98 * stages[-1][2].eta:
+                break  # the float estimate says the next stage would not shrink eta by 2 %
+            try:
+                Q = _stage_v(weights, A, sys_.coords.xi)
+            except Refused:
+                if not stages:
+                    raise
+                break  # the earlier stages stand on their own
+            bd = E.bound(Q.P, r0, (Q.mu_min, Q.mu_max), start=start)
+            if not bd.holds:
+                if not stages:
+                    return UUBProof(None, (Step(name, None, f"with P rational: {bd.detail}"),))
+                break
+            stages.append((weights, Q, bd))
+            start = (sp.Matrix(Q.P), bd.c1_exact)
+        # one more V from the last ellipsoid, chosen for the position error (the ultimate box is
+        # the intersection of all the proven ellipsoids, so a V that is good for e alone helps)
+        left = seconds - (time.process_time() - cpu0)
+        if stages and left > 0:
+            reach = E.position_reach
+            weights, hint = E.weights(r0, objective=reach, seconds=left / 2, start=start, grid=(0.01, 1.0, 100.0))
+            gram, gram_hint = E.gramian_candidates(r0, start=start, seconds=left / 2, objective=reach)
+            if gram is not None and (hint is None or reach(gram_hint, gram) < reach(hint, float_lyapunov(E.A, weights))):
+                weights, hint = gram, gram_hint
+            best_reach = min(reach(st[2], st[1].P) for st in stages)
+            if weights is not None and reach(hint, weights if weights.ndim == 2 else float_lyapunov(E.A, weights)) < 0.98 * best_reach:
+                try:
+                    Q = _stage_v(weights, A, sys_.coords.xi)
+                    bd = E.bound(Q.P, r0, (Q.mu_min, Q.mu_max), start=start)
+                    if bd.holds:
+                        stages.append((weights, Q, bd))
+                except Refused:
+                    pass  # the earlier stages stand on their own
     except Refused as exc:
         return UUBProof(None, (Step(name, None, str(exc)),))
     except Unsupported as exc:
         return UUBProof(None, (Step(name, None, f"interval evaluation: {exc}"),))
-    bd = E.bound(Q.P, r0, (Q.mu_min, Q.mu_max))
-    if not bd.holds:
-        return UUBProof(None, (Step(name, None, f"with P rational: {bd.detail}"),))
     names = list(sys_.coords.names)
     center = E.center
-    y = [s - c for s, c in zip(sys_.coords.xi, center)]
-    V = sp.expand((sp.Matrix(y).T * sp.Matrix(Q.P) * sp.Matrix(y))[0])
+    y = sp.Matrix([s - c for s, c in zip(sys_.coords.xi, center)])
+    lo_box = [-math.inf] * len(names)
+    hi_box = [math.inf] * len(names)
+    steps: list[Step] = []
+    evidence_stages = []
+    t1 = 0.0
+    for k, (weights, Q, bd) in enumerate(stages):
+        c1, c2 = bd.c1_exact, bd.c2_exact
+        Pinv = sp.Matrix(Q.P).inv()
+        for i in range(len(names)):
+            h = _up(float(_fq_ball(c1 * Pinv[i, i]).sqrt().upper()))
+            lo_box[i] = max(lo_box[i], _down(float(center[i]) - h))
+            hi_box[i] = min(hi_box[i], _up(float(center[i]) + h))
+        t1 = _up(t1 + bd.t1)
+        label = f"stage {k + 1}: "
+        if k == 0:
+            steps.append(Step("V = (x - x*)'P(x - x*) positive definite", True,
+                              f"x* = ({', '.join(format_expr(c) for c in center)}) rational, near the rest point of the "
+                              "loop without u* (a float root proposes it; the residual F(x*) is kept as a bounded term); "
+                              f"{_proposal_text(weights)}, chosen on float estimates of eta, rounded; {Q.pd}"))
+            steps.append(Step("initial ball inside {V <= c2}", True,
+                              f"sqrt(c2) >= sqrt(lambda_max(P)) r0 + |x*|_P with lambda_max(P) <= {Q.mu_max} "
+                              f"(exact LDL'), r0 = {r0:g}"))
+        else:
+            steps.append(Step(label + "the previous ultimate ellipsoid inside {V <= c2}", True,
+                              f"V_{k + 1}, {_proposal_text(weights)}: lambda P_{k} - P_{k + 1} > 0 (exact LDL') "
+                              f"and c2 = lambda c1_{k}; {Q.pd}"))
+        steps.append(Step(label + name, True, bd.detail))
+        steps.append(Step(label + "ultimate bound", True,
+                          f"{{V <= {c1}}} ⊆ {{|x| <= {bd.eta:.6g}}} (|x*| + sqrt(c1 / lambda_min(P)), lambda_min(P) >= "
+                          f"{Q.mu_min}); {{V <= {c2}}} is invariant and {{V <= {c1}}} is reached within {bd.t1:.4g} s "
+                          "(V - v* decays at least like exp(-kappa t)) and never left"))
+        evidence_stages.append({"P": [[str(v) for v in row] for row in Q.P.tolist()], "c1": str(c1), "c2": str(c2),
+                                "eta": bd.eta, "t1": bd.t1, "kappa": bd.kappa, "b": bd.b,
+                                "proposal": _proposal_text(weights)})
+    weights, Q, bd = stages[-1]
+    eta = min(st[2].eta for st in stages)
     c1, c2 = bd.c1_exact, bd.c2_exact
-    Pinv = sp.Matrix(Q.P).inv()
-    box = []
-    for i, nm in enumerate(names):
-        h = _up(float(_fq_ball(c1 * Pinv[i, i]).sqrt().upper()))
-        lo, hi = _down(float(center[i]) - h), _up(float(center[i]) + h)
-        box.append(f"{nm} in [{lo:.4g}, {hi:.4g}]")
-    steps = (
-        Step("V = (x - x*)'P(x - x*) positive definite", True,
-             f"x* = ({', '.join(format_expr(c) for c in center)}) rational, near the rest point of the loop without "
-             f"u* (a float root proposes it; the residual F(x*) is kept as a bounded term); P from A'P + PA = -W at "
-             f"x*, W = diag{_weights_text(weights)} chosen on float estimates of eta, rounded; {Q.pd}"),
-        Step("initial ball inside {V <= c2}", True,
-             f"sqrt(c2) >= sqrt(lambda_max(P)) r0 + |x*|_P with lambda_max(P) <= {Q.mu_max} (exact LDL'), r0 = {r0:g}"),
-        Step(name, True, bd.detail),
-        Step("ultimate bound", True,
-             f"{{V <= {c1}}} ⊆ {{|x| <= {bd.eta:.6g}}} (|x*| + sqrt(c1 / lambda_min(P)), lambda_min(P) >= {Q.mu_min}); "
-             f"{{V <= {c2}}} is invariant and {{V <= {c1}}} is reached within t1 <= {bd.t1:.4g} s "
-             "(sqrt(V) - 2b/kappa_eff decays at least like exp(-kappa_eff t / 2)) and never left"),
-    )
+    V = sp.expand((y.T * sp.Matrix(Q.P) * y)[0])
+    box = ", ".join(f"{nm} in [{lo:.4g}, {hi:.4g}]" for nm, lo, hi in zip(names, lo_box, hi_box))
     evidence = {"coordinates": sys_.coords.meaning, "bounded_inputs": list(sys_.inputs),
-                "method": "ellipsoid about the rest point: interval Jacobian on the box hull of {V <= c2}, "
-                          "matrix bounds (no box cover)",
+                "method": (f"ellipsoid about the rest point in {len(stages)} stage(s): interval Jacobian on the box "
+                           "hull of {V <= c2}, matrix bounds (no box cover)"),
                 "center": [format_expr(c) for c in center],
                 "P": [[str(v) for v in row] for row in Q.P.tolist()], "V": format_expr(V),
-                "c1": str(c1), "c2": str(c2), "eta": bd.eta, "initial_radius": float(r0),
-                "t1_bound": bd.t1, "decay_rate": bd.kappa_eff, "kappa": bd.kappa, "b": bd.b,
-                "ultimate_box": ", ".join(box),
+                "c1": str(c1), "c2": str(c2), "eta": eta, "initial_radius": float(r0),
+                "t1_bound": t1, "decay_rate": bd.kappa_eff, "kappa": bd.kappa, "b": bd.b,
+                "ultimate_box": box, "stages": evidence_stages,
                 "eta_groups": {k: round(v, 6) for k, v in _group_bounds(c1, Q.P, center, names).items()},
                 "annulus": f"{{{c1} <= V <= {c2}}}", "boxes": 0, "time_s": round(time.perf_counter() - t0, 2)}
-    return UUBProof(True, steps, c1, c2, bd.eta, float(r0), bd.kappa_eff, 0, evidence)
+    return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), bd.kappa_eff, 0, evidence)
