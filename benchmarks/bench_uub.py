@@ -31,7 +31,7 @@ def _run(model, label: str) -> None:
         print(f"{label:<28} inconclusive in {cpu:.1f} s")
         return
     ev = proof.evidence
-    e_box = ev["ultimate_box"].split(",")[0]
+    e_box = ev["ultimate_box"].split("], ")[0] + ("]" if "[" in ev["ultimate_box"] else "")
     print(f"{label:<28} eta {proof.eta:8.4g}   {e_box:<34} t1 <= {ev['t1_bound']:.4g} s   {cpu:.1f} s CPU")
 
 

@@ -163,3 +163,21 @@ def test_coulomb_friction_left_in_the_loop_is_refused_by_the_ellipsoid():
     x, v = sp.symbols("x v", real=True)
     with pytest.raises(R.Refused, match="not differentiable"):
         R.EllipsoidUUB(_system([v, -x - v - sp.sign(v) / 10], [[0], [1]], [x, v], [0], sp.Rational(1, 10)))
+
+
+def test_cubic_damping_bound_contains_the_true_ultimate_set():
+    # x' = -x - x^3 + delta, |delta| <= d: V' = 2x(-x - x^3 + delta) < 0 exactly when |x| + |x|^3 > d, so the
+    # true ultimate set is |x| <= r with r + r^3 = d (d = 1: r = 0.6823). The mean-value Jacobian
+    # -1 - 3 zeta^2 lies in [-1 - 3h^2, -1] on the hull: the proof can only use the linear -1, and gives
+    # (1.05) d; it must contain [-r, r] and be the linear bound, not more
+    x = sp.Symbol("x", real=True)
+    d = sp.Integer(1)
+    E = R.EllipsoidUUB(_system([-x - x**3], [[1]], [x], [0], d))
+    bd = E.bound(sp.Matrix([[1]]), 2.0, (sp.Integer(1), sp.Integer(1)))
+    assert bd.holds, bd.detail
+    r = brentq(lambda s: s + s**3 - 1, 0, 1)
+    assert abs(r - 0.6823) < 1e-4
+    assert r <= math.sqrt(bd.c1) <= 1.06 * float(d)
+    # the second stage starts from the first ellipsoid: containment needs lambda > 1 only
+    stage2 = E.bound(sp.Matrix([[1]]), 2.0, (sp.Integer(1), sp.Integer(1)), start=(sp.Matrix([[1]]), bd.c1_exact))
+    assert stage2.c2 >= bd.c1
