@@ -181,3 +181,54 @@ def test_cubic_damping_bound_contains_the_true_ultimate_set():
     # the second stage starts from the first ellipsoid: containment needs lambda > 1 only
     stage2 = E.bound(sp.Matrix([[1]]), 2.0, (sp.Integer(1), sp.Integer(1)), start=(sp.Matrix([[1]]), bd.c1_exact))
     assert stage2.c2 >= bd.c1
+
+
+PI2D_UUB = """
+[design]
+name = "pendulum-pi2d-uub"
+[parameters]
+m = 1
+l = 1
+g0 = 9.81
+[plant]
+kind = "euler_lagrange"
+coordinates = ["q"]
+inertia = [["m*l**2"]]
+potential = "m*g0*l*(1 - cos(q))"
+disturbance_bound = 0.2
+[controller]
+kind = "pi2d"
+kp = [60]
+kd = [7]
+ki = [5]
+a = [150]
+b = [150]
+q_d = [0.785]
+[[claims]]
+id = "uub"
+kind = "energy_lyapunov"
+property = "UUB"
+initial_ball = 0.3
+"""
+
+
+def test_pi2d_ultimate_bound_contains_the_constant_load_rest_points(tmp_path):
+    # PI2D (Prop. 7) with |T| <= 0.2: the ellipsoid path proves UUB (the box cover did not). With
+    # integral action a constant load T leaves no offset: the rest point is (q~, q', theta, z) =
+    # (0, 0, 0, -T) (checked below to be an exact equilibrium of the loop plus G T); it must lie in
+    # the proven ultimate set
+    path = tmp_path / "pi2d.toml"
+    path.write_text(PI2D_UUB)
+    spec = load_spec(path)
+    f = lookup(spec.claims[0].kind).check(spec.model, spec.claims[0])
+    assert f.holds is True, f.reason
+    ev = f.evidence
+    P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
+    xc = np.array([float(sp.Rational(v)) for v in ev["center"]])
+    c1 = float(sp.Rational(ev["c1"]))
+    sys_ = R.uub_system(spec.model, drop_compensation=False)
+    for T in (-0.2, 0.2):
+        rest = {s: v for s, v in zip(sys_.coords.xi, (0, 0, 0, -sp.Rational(T)))}
+        assert all(sp.simplify(e) == 0 for e in (sys_.F0 + sys_.G * sp.Rational(T)).xreplace(rest))
+        y = np.array([0, 0, 0, -T]) - xc
+        assert y @ P @ y <= c1
