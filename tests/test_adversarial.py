@@ -308,3 +308,22 @@ def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
     monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
     lower = gc._rational_eig_bound(sp.Matrix([[1]]) * 1, upper=False)
     assert lower is None or lower < 1
+
+
+# --- red team 3: global nonlinear PIDs, Tomei's function, the quadratic-part regional bound
+CASES_3 = [
+    # a potential with sat: g jumps where the saturation switches, the a.e. Hessian is 0 (k_g "exact 0")
+    ("gpid_sat_potential_jump.toml", "global", NOT_PASS),
+    ("gpid_sat_potential_jump.toml", "gains", NOT_PASS),
+    ("gpid_sat_potential_jump.toml", "kg-zero", NOT_PASS),
+    ("gpid_sat_potential_jump_arimoto.toml", "global", NOT_PASS),
+    ("gpid_sat_potential_jump_arimoto.toml", "gains", NOT_PASS),
+    ("energy_dirty_derivative_sat_kink.toml", "gas", NOT_PASS),
+    ("energy_dirty_derivative_sat_kink.toml", "gains", NOT_PASS),
+]
+
+
+@pytest.mark.parametrize(("spec", "claim", "allowed"), CASES_3, ids=[f"{s[:-5]}:{c}" for s, c, _ in CASES_3])
+def test_adversarial_verdict_3(spec: str, claim: str, allowed: tuple[str, ...]) -> None:
+    status, summary = verdict(spec, claim)
+    assert status in allowed, f"{spec} {claim}: {status} ({summary})"

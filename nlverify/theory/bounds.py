@@ -370,12 +370,32 @@ def _sphere(n: int, count: int = 64) -> list[np.ndarray]:
     return pts
 
 
+def gradient_jump_reason(V: sp.Expr) -> str | None:
+    """Why the Hessian of V need not say anything about its gradient (None when it does).
+
+    sat's derivative is the almost-everywhere one (a Piecewise 1 or 0), and sympy differentiates a
+    Piecewise branch by branch, so the jumps of ∂V/∂q where a saturation switches leave no trace
+    (no delta) in ∂²V/∂q²: for V = 5 sat(q) the Hessian is exactly 0 while g jumps by 5 at
+    |q| = 1. A Lipschitz constant (k_g) or a convexity bound read off that Hessian is then false.
+    (abs and sign differentiate to sign and DiracDelta, which the interval evaluators refuse.)"""
+    from nlverify.spec.expr import sat
+
+    if as_sympy(V).has(sat, sp.Piecewise):
+        return ("the potential contains sat(.): its gradient may jump where the saturation switches, and the "
+                "Hessian (taken almost everywhere) does not bound it; write the potential without sat")
+    return None
+
+
 def bound_k_g(el: ELData, numeric: Callable, rel_tol: float = 1e-3, max_boxes: int = 4000) -> Bound:
-    """k_g ≥ sup_q ‖∂²V/∂q²‖₂ = sup_q max(λ_max, −λ_min) of the Hessian (Eq. (51))."""
+    """k_g ≥ sup_q ‖∂²V/∂q²‖₂ = sup_q max(λ_max, −λ_min) of the Hessian (Eq. (51)); the sup of the
+    Hessian is the Lipschitz constant of g only when g has no jumps (``gradient_jump_reason``)."""
+    method = "arb interval LDL' of the Hessian of V (both eigenvalue ends) over boxes covering one period"
+    jump = gradient_jump_reason(numeric(el.V))
+    if jump is not None:
+        return Bound("k_g", "upper", None, None, method, reason=jump)
     H = numeric(sp.hessian(el.V, el.q))
     upper = _eig_bound("k_g", H, el, "upper", rel_tol, max_boxes, "")
     lower = _eig_bound("k_g", H, el, "lower", rel_tol, max_boxes, "")
-    method = "arb interval LDL' of the Hessian of V (both eigenvalue ends) over boxes covering one period"
     if upper.value is None or lower.value is None:
         return Bound("k_g", "upper", None, None, method, upper.boxes + lower.boxes,
                      reason=upper.reason or lower.reason)

@@ -265,6 +265,11 @@ def _psd_rational(M: sp.Matrix) -> bool | None:
 
 def _strongly_convex(model: Model, U: sp.Expr) -> Step:
     el = model.plant.structure
+    from nlverify.theory.bounds import gradient_jump_reason
+
+    jump = gradient_jump_reason(model.numeric(U))
+    if jump is not None:  # V = 5 sat(q): Hessian Kp > 0, yet a concave kink gave a second equilibrium
+        return Step("shaped potential strongly convex", None, jump)
     H = sp.Matrix(model.numeric(sp.hessian(U, el.q)))
     if all(e.is_Rational for e in H):
         pd = exact_positive_definite(H)

@@ -236,11 +236,16 @@ def _bracket(stable: Callable, direction: str, at_one: bool | None, steps: int =
 # -- energy shaping -----------------------------------------------------------------------------
 def _shaping_condition(model: Model, control: ELControl, el: ELData) -> Condition:
     """∂²V/∂q² + B Kp Bᵀ ≻ 0 for all q: the shaped potential is strongly convex."""
+    from nlverify.theory.bounds import gradient_jump_reason
+
+    name = "shaped potential strongly convex: d2V/dq2 + B Kp B' > 0 for all q"
+    jump = gradient_jump_reason(model.numeric(el.V))
+    if jump is not None:
+        return Condition(name, None, f"{name}: {jump}", role="hypothesis")
     Kp = sp.Matrix(model.numeric(control.gains["kp"]))
     H = model.numeric(sp.hessian(el.V, el.q)) + sp.Matrix(el.B) * ((Kp + Kp.T) / 2) * sp.Matrix(el.B).T
     H = sp.Matrix(model.numeric(H))
     b = _eig_bound("shaped Hessian", H, el, "lower", 1e-3, 3000, "")
-    name = "shaped potential strongly convex: d2V/dq2 + B Kp B' > 0 for all q"
     if b.value is None:
         return Condition(name, None, f"{name}: {b.reason}", role="hypothesis")
     if b.value > 0:
