@@ -320,6 +320,17 @@ CASES_3 = [
     ("gpid_sat_potential_jump_arimoto.toml", "gains", NOT_PASS),
     ("energy_dirty_derivative_sat_kink.toml", "gas", NOT_PASS),
     ("energy_dirty_derivative_sat_kink.toml", "gains", NOT_PASS),
+    # eps* of Kelly's function on a linear spring, where every constant is exact: eps* = 3.2 by hand
+    ("gpid_spring_eps_3_19.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_eps_3_19.toml", "gains", ("pass", "inconclusive")),
+    ("gpid_spring_eps_3_3.toml", "gains", FAIL),
+    ("gpid_spring_eps_3_3.toml", "not-gains", PASS),
+    ("gpid_spring_eps_3_3.toml", "global", NOT_PASS),
+    # the same law with Ki scaled by 1e-13 / 1e12 (eps by the inverse): the verdicts may not change
+    ("gpid_spring_tiny_ki.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_tiny_ki.toml", "gains", ("pass", "inconclusive")),
+    ("gpid_spring_huge_ki.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_huge_ki.toml", "gains", ("pass", "inconclusive")),
 ]
 
 
@@ -327,3 +338,21 @@ CASES_3 = [
 def test_adversarial_verdict_3(spec: str, claim: str, allowed: tuple[str, ...]) -> None:
     status, summary = verdict(spec, claim)
     assert status in allowed, f"{spec} {claim}: {status} ({summary})"
+
+
+def test_epsilon_star_upper_bound_is_scale_invariant() -> None:
+    """The upper bound of eps* must bound the true sup for every scale of Ki: on the linear spring
+    (d_m = d_M = 1, k_c = 0, k_g = 10, Kp = 30, Kd = 8) eps*(Ki = 10) = 3.2 by hand (see
+    gpid_spring_eps_3_19.toml), and eps*(s Ki) = eps*(Ki) / s. The doubling for t stopped at 1e12,
+    so for s = 1e-13 the 'upper bound' was 7 times too small (a refutation of a true condition)."""
+    import numpy as np
+
+    from nlverify.theory import global_pid as G
+
+    c = {"d_m": 1.0, "d_M": 1.0, "k_c": 0.0, "k_g": 10.0, "lam_K": 8.0, "norm2_K": 64.0}
+    shape = G.shape_of("pid_normalized", 1)
+    for s in (1e-15, 1e-13, 1e-6, 1.0, 1e6, 1e13, 1e15):
+        est, _, upper = G.epsilon_star(np.array([[30.0]]), np.array([[10.0 * s]]), c, shape)
+        assert upper * s >= 3.2 * (1 - 1e-12), (s, upper)
+        assert est * s <= 3.2 * (1 + 1e-12) and est * s > 3.15, (s, est)
+

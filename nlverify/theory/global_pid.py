@@ -125,34 +125,51 @@ def delta_max(lam: float, c: Mapping[str, float], shape: Shape) -> float:
     return min(b, cc, d)
 
 
-def _t_range(Kp: np.ndarray, Ki: np.ndarray, c: Mapping[str, float], shape: Shape) -> float:
-    """t_max: μ(t) = γ λ_min(Kp − t Ki) − k_g reaches 0 there (concave, decreasing for Ki ≻ 0)."""
+def _t_range(Kp: np.ndarray, Ki: np.ndarray, c: Mapping[str, float], shape: Shape) -> tuple[float, float]:
+    """(t_lo, t_hi) with μ(t_lo) > 0 ≥ μ(t_hi), t_hi/t_lo − 1 ~ 2⁻⁸⁰, for μ(t) = γ λ_min(Kp − t Ki) − k_g
+    (concave, decreasing for Ki ≻ 0); (inf, inf) when no t_hi is found below 1e300.
+
+    The bracket is searched by doubling and halving from t = 1, so it is relative to the scale of
+    Ki: stopping the doubling at t = 1e12 (as this did) left the root of a loop written with Ki =
+    1e-12, eps = 3.19e13 (the same law as Ki = 10, eps = 3.19) uncovered, and eps < eps* was
+    "refuted" with an upper bound of eps* that was not one."""
     def mu(t: float) -> float:
         return float(shape.gamma) * _lam(Kp, Ki, t) - c["k_g"]
 
-    lo, hi = 0.0, 1.0
-    while mu(hi) > 0 and hi < 1e12:
-        lo, hi = hi, 2 * hi
+    lo = hi = 1.0
+    if mu(1.0) > 0:
+        while mu(hi) > 0:
+            if hi > 1e300:
+                return math.inf, math.inf
+            lo, hi = hi, 2 * hi
+    else:
+        while not mu(lo) > 0:
+            if lo < 1e-300:
+                return 0.0, hi
+            lo, hi = lo / 2, lo
     for _ in range(80):
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if mu(mid) > 0 else (lo, mid)
-    return lo
+    return lo, hi
 
 
 def epsilon_star(Kp: np.ndarray, Ki: np.ndarray, c: Mapping[str, float], shape: Shape,
                  cells: int = 400) -> tuple[float, float, float]:
     """(ε* estimate, the t attaining it, an upper bound on ε*) for the constants ``c``.
 
-    t·δ_max(t) is maximized on a grid of (0, t_max); since δ_max decreases in t, on a cell
-    [t_i, t_i+1] the product is at most t_i+1·δ_max(λ(t_i)), which bounds ε* from above."""
+    t·δ_max(t) is maximized on a grid of (0, t_lo]; since δ_max decreases in t, on a cell
+    [t_i, t_i+1] the product is at most t_i+1·δ_max(λ(t_i)), and on the last cell [t_lo, t_hi]
+    at most t_hi·δ_max(λ(t_lo)); beyond t_hi, μ ≤ 0 and δ_max = 0. That bounds ε* from above."""
     if float(shape.gamma) * _lam(Kp, Ki, 0.0) - c["k_g"] <= 0:
         return 0.0, 0.0, 0.0
-    t_max = _t_range(Kp, Ki, c, shape)
-    grid = np.linspace(0.0, t_max, cells + 1)
+    t_lo, t_hi = _t_range(Kp, Ki, c, shape)
+    if not math.isfinite(t_hi):
+        return 0.0, 0.0, math.inf
+    grid = np.linspace(0.0, t_lo, cells + 1)
     dm = [delta_max(_lam(Kp, Ki, t), c, shape) for t in grid]
     values = [t * d for t, d in zip(grid, dm)]
     best = int(np.argmax(values))
-    upper = max(grid[i + 1] * dm[i] for i in range(cells))
+    upper = max(max(grid[i + 1] * dm[i] for i in range(cells)), t_hi * dm[-1])
     return float(values[best]), float(grid[best]), float(upper)
 
 
@@ -164,6 +181,9 @@ def _check_exact(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matr
     mu, mu_pos = shape.gamma * lam - c.k_g, lam - c.k_g
     alpha = c.lam_K - delta * (c.d_M + shape.kappa * c.k_c)
     checks = {
+        # δ > 0 and t > 0 are part of the derivation (the ζ terms cancel for t = ε/δ; (B)-(D) hold
+        # trivially for δ < 0, so a negative ε must not get here on the float scoring alone)
+        "delta = eps/t > 0, t > 0": bool(delta > 0 and t > 0),
         "Kp - t Ki - lambda I > 0": exact_positive_definite(Kp - t * Ki - lam * sp.eye(n)) is True,
         "(A) mu = gamma lambda - k_g > 0": mu > 0,
         "(B) alpha = lam_K - delta (d_M + kappa k_c) > 0": alpha > 0,
@@ -174,7 +194,12 @@ def _check_exact(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matr
 
 
 def _rational_below(x: float) -> sp.Rational:
-    return sp.Rational(Fraction(x).limit_denominator(10**6)) if x > 0 else sp.Integer(0)
+    """A short rational near x > 0 (9 significant digits, relative: t ~ 1e-12 for Ki ~ 1e13 must
+    not round to 0), 0 for x <= 0. Only a proposal: the exact checks decide."""
+    if not x > 0:
+        return sp.Integer(0)
+    scale = sp.Integer(10) ** (8 - int(math.floor(math.log10(x))))
+    return sp.Integer(round(sp.Rational(Fraction(x)) * scale)) / scale
 
 
 def choose(eps: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix, c: Constants, shape: Shape, cells: int = 400):
@@ -184,7 +209,9 @@ def choose(eps: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix, c: Constants, shape: 
     cf = c.floats()
     if float(shape.gamma) * _lam(Kpf, Kif, 0.0) - cf["k_g"] <= 0:
         return None
-    t_max = _t_range(Kpf, Kif, cf, shape)
+    t_max, _ = _t_range(Kpf, Kif, cf, shape)
+    if not 0 < t_max < math.inf:
+        return None
     e = float(eps)
     scored = sorted(((delta_max(_lam(Kpf, Kif, t), cf, shape) / (e / t) - 1, t)
                      for t in np.linspace(t_max / cells, t_max, cells, endpoint=False)), reverse=True)
