@@ -331,6 +331,11 @@ CASES_3 = [
     ("gpid_spring_tiny_ki.toml", "gains", ("pass", "inconclusive")),
     ("gpid_spring_huge_ki.toml", "not-gains", NOT_PASS),
     ("gpid_spring_huge_ki.toml", "gains", ("pass", "inconclusive")),
+    # plant.ranges bound nothing outside them: D = 2 - q^2 on q in [-1, 1] (D < 0 beyond sqrt 2)
+    ("tomei_ranges_negative_inertia.toml", "converges", NOT_PASS),
+    ("tomei_ranges_negative_inertia.toml", "gas", NOT_PASS),
+    ("tomei_ranges_negative_inertia.toml", "gains", NOT_PASS),
+    ("energy_pd_gravity_ranges_negative_inertia.toml", "gas", NOT_PASS),
 ]
 
 
@@ -355,4 +360,5 @@ def test_epsilon_star_upper_bound_is_scale_invariant() -> None:
         est, _, upper = G.epsilon_star(np.array([[30.0]]), np.array([[10.0 * s]]), c, shape)
         assert upper * s >= 3.2 * (1 - 1e-12), (s, upper)
         assert est * s <= 3.2 * (1 + 1e-12) and est * s > 3.15, (s, est)
+
 

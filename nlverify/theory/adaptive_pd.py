@@ -64,6 +64,11 @@ def prove_tomei(model: Model, bounds: Mapping[str, Bound], prop: str) -> GlobalP
     steps: list[Step] = []
     if L.B.rows != L.B.cols or L.B.det() == 0:
         return GlobalProof(None, (Step("scope", None, "the derivation needs a square invertible actuation B"),))
+    if L.el.ranges:
+        # d_m, d_M, k_c over plant.ranges bound nothing outside them, and nothing keeps q inside:
+        # D = 2 - q^2 with q in [-1, 1] passed "converges from every state" (D < 0 beyond sqrt 2)
+        return GlobalProof(None, (Step("scope", None, "the plant declares coordinate ranges: bounds over the ranges are "
+                                       "not bounds for all q, and the conclusion is global"),))
     control = L.control
     gamma = _tomei_gamma(model, control, L.el, _gains(model, control), bounds)
     steps.append(Step("gamma > gamma*", gamma.holds, gamma.detail))

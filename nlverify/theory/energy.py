@@ -322,8 +322,17 @@ def prove_energy(model: Model, template: Template, d_m: float | None) -> tuple[b
                           "the filter energy's matrix Kd B_f^-1 is positive definite (exact)"
                           if all(e is True for e in ext) else "the filter energy's matrix is not positive definite"))
     dm_ok = d_m is not None and d_m > 0
-    steps.append(Step("kinetic energy >= 1/2 d_m |q'|^2", True if dm_ok else None,
-                      f"sound d_m = {d_m:.6g} > 0" if dm_ok else "no sound positive d_m"))
+    ranged = sorted(s_.name for s_ in set().union(*(as_sympy(e).free_symbols for e in num(sp.Matrix(el.D))))
+                    if s_ in el.ranges)
+    if ranged:
+        # d_m over plant.ranges is no bound for all q, and nothing keeps q in the range: D = 2 - q^2
+        # with q in [-1, 1] passed GAS (V is not positive definite beyond |q| = sqrt 2)
+        steps.append(Step("kinetic energy >= 1/2 d_m |q'|^2", None,
+                          f"D(q) depends on {', '.join(ranged)}, which has a declared range: d_m over the range is "
+                          "not a bound for all q"))
+    else:
+        steps.append(Step("kinetic energy >= 1/2 d_m |q'|^2", True if dm_ok else None,
+                          f"sound d_m = {d_m:.6g} > 0" if dm_ok else "no sound positive d_m"))
     U = num(template.shaped)
     grad_d = [num(sp.diff(U, s).xreplace(dict(zip(el.q, L.control.q_d)))) for s in el.q]
     from nlverify.theory.exact import decide_zero
