@@ -336,6 +336,12 @@ CASES_3 = [
     ("tomei_ranges_negative_inertia.toml", "gas", NOT_PASS),
     ("tomei_ranges_negative_inertia.toml", "gains", NOT_PASS),
     ("energy_pd_gravity_ranges_negative_inertia.toml", "gas", NOT_PASS),
+    # the quadratic-part bound near a set-point where the field is C^1 only (|q|) or not C^0 (sign)
+    ("region_pi2d_kink_negative_stiffness.toml", "las-ball", NOT_PASS),
+    ("region_pi2d_kink_negative_stiffness.toml", "las-box", NOT_PASS),
+    ("region_pi2d_kink_negative_stiffness.toml", "les", NOT_PASS),
+    ("region_pi2d_sign_potential.toml", "las-ball", NOT_PASS),
+    ("region_pd_observer_kink.toml", "las-ball", NOT_PASS),
 ]
 
 
@@ -362,3 +368,34 @@ def test_epsilon_star_upper_bound_is_scale_invariant() -> None:
         assert est * s <= 3.2 * (1 + 1e-12) and est * s > 3.15, (s, est)
 
 
+
+def test_regional_pass_is_a_region_of_attraction() -> None:
+    """PI2D on q'' = u + 4e4 q^3 (region_pi2d_quartic_escape.toml: it escapes from |q| = 0.02).
+    Whenever LAS passes, the proven sublevel set {V <= c} must be a region of attraction: the loop
+    is simulated (scipy, written here by hand from the law, not from the model) from points on its
+    boundary, and -V' is sampled there."""
+    import numpy as np
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+
+    status, _ = verdict("region_pi2d_quartic_escape.toml", "las-ball")
+    if status != "pass":
+        return
+    claim = next(c for c in verify_spec(load_spec(HERE / "region_pi2d_quartic_escape.toml")).claims
+                 if c.id == "las-ball")
+    P = np.array([[float(sp.Rational(v)) for v in row] for row in claim.evidence["P"]])
+    c = float(sp.Rational(claim.evidence["level"]))
+
+    def loop(_t, x):  # x = (q~, q', theta, z) of Prop. 7; q_d = 0, u* = 0, qc = theta - B q
+        q, dq, th, z = x
+        return [dq, -10 * q - 5 * th + z + 4e4 * q**3, -20 * th + 20 * dq, -(q - th)]
+
+    rng = np.random.default_rng(1)
+    L = np.linalg.cholesky(P)
+    u = rng.normal(size=(40, 4))
+    u *= np.sqrt(c) / np.linalg.norm(u, axis=1, keepdims=True)
+    for x0 in np.linalg.solve(L.T, u.T).T:
+        assert -2 * x0 @ P @ np.array(loop(0, x0)) > 0
+        path = solve_ivp(loop, [0, 60], x0, rtol=1e-9, atol=1e-14, t_eval=np.linspace(0, 60, 61)).y.T
+        values = np.einsum("ni,ij,nj->n", path, P, path)
+        assert values.max() <= c * (1 + 1e-9) and values[-1] < 1e-2 * c  # stays in {V <= c}, converges
