@@ -342,6 +342,17 @@ CASES_3 = [
     ("region_pi2d_kink_negative_stiffness.toml", "les", NOT_PASS),
     ("region_pi2d_sign_potential.toml", "las-ball", NOT_PASS),
     ("region_pd_observer_kink.toml", "las-ball", NOT_PASS),
+    # a linearization at the corner of a sat in the potential (g is sympy's Piecewise there)
+    ("les_sat_potential_corner.toml", "les", NOT_PASS),
+    ("les_sat_potential_corner.toml", "gains", NOT_PASS),
+    ("les_sat_potential_corner.toml", "not-gains", NOT_PASS),
+    # eps < 0: (B)-(D) hold trivially for delta < 0
+    ("gpid_negative_eps.toml", "global", NOT_PASS),
+    ("gpid_negative_eps.toml", "gains", FAIL),
+    ("gpid_negative_eps.toml", "les", FAIL),
+    # Tomei GAS needs Phi(q_d) of full rank: det = 100 K sin sin with K = 0 exactly (sympy keeps K)
+    ("tomei_hidden_rank_deficiency.toml", "gas", NOT_PASS),
+    ("tomei_hidden_rank_deficiency.toml", "converges", ("pass", "inconclusive")),
 ]
 
 

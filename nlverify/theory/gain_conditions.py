@@ -154,6 +154,14 @@ def stability_ray(model: Model, control: ELControl, scale: Callable[[sp.Symbol],
     ``scale(σ)`` gives the gains at σ; ``direction`` is 'small' (stability for σ below a bound,
     e.g. K_I) or 'large' (above a bound, e.g. observer gains).
     """
+    from nlverify.theory.smoothness import kink_at
+
+    which = "sigma * K_I" if direction == "small" else "observer gains (sigma^2 Lp, sigma Ld)"
+    # on the loop that is linearized: pid_normalized's |y~| is replaced by its derivative there
+    loop = close_loop(model.plant, build_controller(model.plant, control, control.gains, linear=True))
+    kink = kink_at(loop.f, dict(zip(loop.states, loop.equilibrium)), model.numeric)
+    if kink is not None:  # a Jacobian at a kink decides nothing (and a False here would fail the claim)
+        return Condition(f"local stability along {which}", None, f"no linearization: {kink}", role="explicit")
     sigma = sp.Symbol("sigma_gain", positive=True)
     J = _linearization(model, control, scale(sigma))
 
@@ -168,7 +176,6 @@ def stability_ray(model: Model, control: ELControl, scale: Callable[[sp.Symbol],
     evidence: dict = {"linearization_at_sigma_1": format_matrix(J.xreplace({sigma: 1}).evalf(8))}
     bracket = _bracket(stable, direction, at_one)
     evidence.update(bracket)
-    which = "sigma * K_I" if direction == "small" else "observer gains (sigma^2 Lp, sigma Ld)"
     text = (f"along {which}: linearization Hurwitz at sigma = 1 is {at_one}; "
             f"stability is lost between sigma = {bracket.get('sigma_stable')} and {bracket.get('sigma_unstable')}")
     margin = None
