@@ -326,6 +326,11 @@ CASES_3 = [
     ("gpid_spring_eps_3_3.toml", "gains", FAIL),
     ("gpid_spring_eps_3_3.toml", "not-gains", PASS),
     ("gpid_spring_eps_3_3.toml", "global", NOT_PASS),
+    # Arimoto on the same spring: sigma* = 32 / Ki by hand
+    ("gpid_spring_arimoto_ki_31_9.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_arimoto_ki_31_9.toml", "gains", ("pass", "inconclusive")),
+    ("gpid_spring_arimoto_ki_33.toml", "gains", FAIL),
+    ("gpid_spring_arimoto_ki_33.toml", "not-gains", PASS),
     # the same law with Ki scaled by 1e-13 / 1e12 (eps by the inverse): the verdicts may not change
     ("gpid_spring_tiny_ki.toml", "not-gains", NOT_PASS),
     ("gpid_spring_tiny_ki.toml", "gains", ("pass", "inconclusive")),
@@ -353,6 +358,12 @@ CASES_3 = [
     # Tomei GAS needs Phi(q_d) of full rank: det = 100 K sin sin with K = 0 exactly (sympy keeps K)
     ("tomei_hidden_rank_deficiency.toml", "gas", NOT_PASS),
     ("tomei_hidden_rank_deficiency.toml", "converges", ("pass", "inconclusive")),
+    # gamma* = 12.4238 by hand (skew Kd: |K|^2 = 2549 enters, not lambda_K^2)
+    ("tomei_skew_kd_gamma_12_3.toml", "converges", NOT_PASS),
+    ("tomei_skew_kd_gamma_12_3.toml", "gains", FAIL),
+    ("tomei_skew_kd_gamma_12_3.toml", "not-gains", PASS),
+    ("tomei_skew_kd_gamma_12_5.toml", "not-gains", NOT_PASS),
+    ("tomei_skew_kd_gamma_12_5.toml", "converges", ("pass", "inconclusive")),
 ]
 
 
@@ -410,3 +421,24 @@ def test_regional_pass_is_a_region_of_attraction() -> None:
         path = solve_ivp(loop, [0, 60], x0, rtol=1e-9, atol=1e-14, t_eval=np.linspace(0, 60, 61)).y.T
         values = np.einsum("ni,ij,nj->n", path, P, path)
         assert values.max() <= c * (1 + 1e-9) and values[-1] < 1e-2 * c  # stays in {V <= c}, converges
+
+
+def test_sampled_constants_are_on_the_optimistic_side(monkeypatch) -> None:
+    """eps* / sigma* are refuted with the sampled constants, which must be optimistic: lambda_K at
+    least lambda_min(sym K) and |K|^2 at most lambda_max(K'K). They were the proven bounds (the
+    other side, ~1e-9 relative, up to 1e-3 when the float eigenvalue needs the larger slack). With
+    the float eigenvalues forced off by 1e-4, the exact values 8 and 64 (K = Kd = 8) must still be
+    bounded on the refuting side."""
+    import sympy as sp
+
+    from nlverify.theory import global_pid as G
+    from nlverify.theory.bounds import Bound
+
+    spec = load_spec(HERE / "gpid_spring_eps_3_3.toml")
+    bounds = {b: Bound(b, "upper", 1.0, 1.0, "test") for b in G.BOUND_NAMES}
+    real = G.np.linalg.eigvalsh
+    monkeypatch.setattr(G.np.linalg, "eigvalsh", lambda A: real(A) * (1 - 1e-4))
+    c = G.constants_from(spec.model, bounds, sampled=True)
+    assert c.lam_K >= 8 and c.norm2_K <= 64
+    sound = G.constants_from(spec.model, bounds)
+    assert sound.lam_K <= 8 and sound.norm2_K >= 64

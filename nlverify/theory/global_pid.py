@@ -325,14 +325,29 @@ def constants_from(model: Model, bounds: Mapping[str, Bound], sampled: bool = Fa
     missing = [b for b in BOUND_NAMES if (bounds[b].best_sample if sampled else bounds[b].value) is None]
     if missing:
         return f"no {'sampled' if sampled else 'sound'} {', '.join(missing)}"
-    lam_K = _rational_eig_bound(_sym(K), upper=False)
-    norm2 = _rational_eig_bound(K.T * K, upper=True)
+    if sampled:
+        # refuting needs the optimistic side: λ_K ≥ λ_min(sym K), ‖K‖² ≤ λ_max(KᵀK) (Rayleigh
+        # quotients, exact), not the proven bounds, which lie on the other side
+        lam_K, norm2 = _rayleigh(_sym(K), largest=False), _rayleigh(K.T * K, largest=True)
+    else:
+        lam_K = _rational_eig_bound(_sym(K), upper=False)
+        norm2 = _rational_eig_bound(K.T * K, upper=True)
     if lam_K is None or norm2 is None or not lam_K > 0:
         return "sym(Kd + R) must be positive definite"
     vals = {b: sp.Rational(Fraction(bounds[b].best_sample if sampled else bounds[b].value)) for b in BOUND_NAMES}
     if not vals["d_m"] > 0:
         return "no positive d_m"
     return Constants(vals["d_m"], vals["d_M"], vals["k_c"], vals["k_g"], lam_K, norm2)
+
+
+def _rayleigh(M: sp.Matrix, largest: bool) -> sp.Rational:
+    """vᵀMv / vᵀv for a rationalized float eigenvector v of the symmetric rational M: exactly a
+    value in [λ_min, λ_max], so ≥ λ_min (and ≤ λ_max), whatever the float error."""
+    A = np.array(sp.Matrix(M).evalf(), dtype=float)
+    w, vecs = np.linalg.eigh((A + A.T) / 2)
+    col = vecs[:, int(np.argmax(w) if largest else np.argmin(w))]
+    v = sp.Matrix([sp.Rational(Fraction(float(x))) for x in col])
+    return (v.T * sp.Matrix(M) * v)[0, 0] / (v.T * v)[0, 0]
 
 
 def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> GlobalProof:
