@@ -442,3 +442,27 @@ def test_sampled_constants_are_on_the_optimistic_side(monkeypatch) -> None:
     assert c.lam_K >= 8 and c.norm2_K <= 64
     sound = G.constants_from(spec.model, bounds)
     assert sound.lam_K <= 8 and sound.norm2_K >= 64
+
+
+def test_tomei_refutation_uses_optimistic_eigenvalues(monkeypatch) -> None:
+    """gamma > gamma* fails only when gamma <= a LOWER bound of gamma*. The sampled gamma* read
+    lambda_p, lambda_K off float eigenvalues: 1e-4 too small (forced here) made it 12.4251 > the
+    true 12.4238 (tomei_skew_kd_gamma_12_3.toml, by hand), and gamma = 12.424, above the true
+    gamma* but below the one of the looser sound d_M = 1.001 (12.4241), was refuted."""
+    import sympy as sp
+
+    from nlverify.theory import gain_conditions as gc
+    from nlverify.theory.bounds import Bound
+
+    real = gc._min_eig
+    monkeypatch.setattr(gc, "_min_eig", lambda M: real(M) * (1 - 1e-4))
+    spec = load_spec(HERE / "tomei_skew_kd_gamma_12_3.toml")
+    model, control = spec.model, spec.model.controller.structure
+    k = gc._gains(model, control)
+    k["gamma"] = sp.Matrix([[sp.Rational("12.424")]])
+    bounds = {"d_m": Bound("d_m", "lower", 1.0, 1.0, "test"), "d_M": Bound("d_M", "upper", 1.001, 1.0, "test"),
+              "k_c": Bound("k_c", "upper", 0.0, 0.0, "test")}
+    cond = gc._tomei_gamma(model, control, model.plant.structure, k, bounds)
+    assert cond.holds is not False, cond.detail
+    k["gamma"] = sp.Matrix([[sp.Rational("12.423")]])  # below 12.42381: a true refutation
+    assert gc._tomei_gamma(model, control, model.plant.structure, k, bounds).holds is False

@@ -524,9 +524,13 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
     samples = [bounds[b].best_sample for b in ("d_m", "d_M", "k_c")]
     if None not in samples and samples[0] > 0:
         s_m, s_M, s_c = samples
-        lp, lK = _min_eig(Kp), _min_eig(Ks)
-        nK = float(np.linalg.norm(np.array(K.evalf(), dtype=float), 2))
-        sampled = max((2 * s_M + s_c / math.sqrt(2) + nK**2 / lp) / lK, 2 * s_M / math.sqrt(lp * s_m))
+        # the refuting side: lambda_p, lambda_K at least, |K|^2 at most the true values (exact Rayleigh
+        # quotients; a float eigenvalue below the true one made the sampled gamma* too large)
+        from nlverify.theory.global_pid import _rayleigh
+
+        lp, lK = float(_rayleigh(Kp, largest=False)), float(_rayleigh(Ks, largest=False))
+        nK2 = float(_rayleigh(K.T * K, largest=True))
+        sampled = max((2 * s_M + s_c / math.sqrt(2) + nK2 / lp) / lK, 2 * s_M / math.sqrt(lp * s_m))
         ev["gamma_star_sampled"] = sampled
         if float(gamma) <= _below(sampled):
             return Condition(name, False, f"{name}: gamma = {float(gamma):g} is not above gamma*, which is at least "
