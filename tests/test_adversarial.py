@@ -308,3 +308,161 @@ def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
     monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
     lower = gc._rational_eig_bound(sp.Matrix([[1]]) * 1, upper=False)
     assert lower is None or lower < 1
+
+
+# --- red team 3: global nonlinear PIDs, Tomei's function, the quadratic-part regional bound
+CASES_3 = [
+    # a potential with sat: g jumps where the saturation switches, the a.e. Hessian is 0 (k_g "exact 0")
+    ("gpid_sat_potential_jump.toml", "global", NOT_PASS),
+    ("gpid_sat_potential_jump.toml", "gains", NOT_PASS),
+    ("gpid_sat_potential_jump.toml", "kg-zero", NOT_PASS),
+    ("gpid_sat_potential_jump_arimoto.toml", "global", NOT_PASS),
+    ("gpid_sat_potential_jump_arimoto.toml", "gains", NOT_PASS),
+    ("energy_dirty_derivative_sat_kink.toml", "gas", NOT_PASS),
+    ("energy_dirty_derivative_sat_kink.toml", "gains", NOT_PASS),
+    # eps* of Kelly's function on a linear spring, where every constant is exact: eps* = 3.2 by hand
+    ("gpid_spring_eps_3_19.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_eps_3_19.toml", "gains", ("pass", "inconclusive")),
+    ("gpid_spring_eps_3_3.toml", "gains", FAIL),
+    ("gpid_spring_eps_3_3.toml", "not-gains", PASS),
+    ("gpid_spring_eps_3_3.toml", "global", NOT_PASS),
+    # Arimoto on the same spring: sigma* = 32 / Ki by hand
+    ("gpid_spring_arimoto_ki_31_9.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_arimoto_ki_31_9.toml", "gains", ("pass", "inconclusive")),
+    ("gpid_spring_arimoto_ki_33.toml", "gains", FAIL),
+    ("gpid_spring_arimoto_ki_33.toml", "not-gains", PASS),
+    # the same law with Ki scaled by 1e-13 / 1e12 (eps by the inverse): the verdicts may not change
+    ("gpid_spring_tiny_ki.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_tiny_ki.toml", "gains", ("pass", "inconclusive")),
+    ("gpid_spring_huge_ki.toml", "not-gains", NOT_PASS),
+    ("gpid_spring_huge_ki.toml", "gains", ("pass", "inconclusive")),
+    # plant.ranges bound nothing outside them: D = 2 - q^2 on q in [-1, 1] (D < 0 beyond sqrt 2)
+    ("tomei_ranges_negative_inertia.toml", "converges", NOT_PASS),
+    ("tomei_ranges_negative_inertia.toml", "gas", NOT_PASS),
+    ("tomei_ranges_negative_inertia.toml", "gains", NOT_PASS),
+    ("energy_pd_gravity_ranges_negative_inertia.toml", "gas", NOT_PASS),
+    # the quadratic-part bound near a set-point where the field is C^1 only (|q|) or not C^0 (sign)
+    ("region_pi2d_kink_negative_stiffness.toml", "las-ball", NOT_PASS),
+    ("region_pi2d_kink_negative_stiffness.toml", "las-box", NOT_PASS),
+    ("region_pi2d_kink_negative_stiffness.toml", "les", NOT_PASS),
+    ("region_pi2d_sign_potential.toml", "las-ball", NOT_PASS),
+    ("region_pd_observer_kink.toml", "las-ball", NOT_PASS),
+    # a linearization at the corner of a sat in the potential (g is sympy's Piecewise there)
+    ("les_sat_potential_corner.toml", "les", NOT_PASS),
+    ("les_sat_potential_corner.toml", "gains", NOT_PASS),
+    ("les_sat_potential_corner.toml", "not-gains", NOT_PASS),
+    # eps < 0: (B)-(D) hold trivially for delta < 0
+    ("gpid_negative_eps.toml", "global", NOT_PASS),
+    ("gpid_negative_eps.toml", "gains", FAIL),
+    ("gpid_negative_eps.toml", "les", FAIL),
+    # Tomei GAS needs Phi(q_d) of full rank: det = 100 K sin sin with K = 0 exactly (sympy keeps K)
+    ("tomei_hidden_rank_deficiency.toml", "gas", NOT_PASS),
+    ("tomei_hidden_rank_deficiency.toml", "converges", ("pass", "inconclusive")),
+    # gamma* = 12.4238 by hand (skew Kd: |K|^2 = 2549 enters, not lambda_K^2)
+    ("tomei_skew_kd_gamma_12_3.toml", "converges", NOT_PASS),
+    ("tomei_skew_kd_gamma_12_3.toml", "gains", FAIL),
+    ("tomei_skew_kd_gamma_12_3.toml", "not-gains", PASS),
+    ("tomei_skew_kd_gamma_12_5.toml", "not-gains", NOT_PASS),
+    ("tomei_skew_kd_gamma_12_5.toml", "converges", ("pass", "inconclusive")),
+]
+
+
+@pytest.mark.parametrize(("spec", "claim", "allowed"), CASES_3, ids=[f"{s[:-5]}:{c}" for s, c, _ in CASES_3])
+def test_adversarial_verdict_3(spec: str, claim: str, allowed: tuple[str, ...]) -> None:
+    status, summary = verdict(spec, claim)
+    assert status in allowed, f"{spec} {claim}: {status} ({summary})"
+
+
+def test_epsilon_star_upper_bound_is_scale_invariant() -> None:
+    """The upper bound of eps* must bound the true sup for every scale of Ki: on the linear spring
+    (d_m = d_M = 1, k_c = 0, k_g = 10, Kp = 30, Kd = 8) eps*(Ki = 10) = 3.2 by hand (see
+    gpid_spring_eps_3_19.toml), and eps*(s Ki) = eps*(Ki) / s. The doubling for t stopped at 1e12,
+    so for s = 1e-13 the 'upper bound' was 7 times too small (a refutation of a true condition)."""
+    import numpy as np
+
+    from nlverify.theory import global_pid as G
+
+    c = {"d_m": 1.0, "d_M": 1.0, "k_c": 0.0, "k_g": 10.0, "lam_K": 8.0, "norm2_K": 64.0}
+    shape = G.shape_of("pid_normalized", 1)
+    for s in (1e-15, 1e-13, 1e-6, 1.0, 1e6, 1e13, 1e15):
+        est, _, upper = G.epsilon_star(np.array([[30.0]]), np.array([[10.0 * s]]), c, shape)
+        assert upper * s >= 3.2 * (1 - 1e-12), (s, upper)
+        assert est * s <= 3.2 * (1 + 1e-12) and est * s > 3.15, (s, est)
+
+
+
+def test_regional_pass_is_a_region_of_attraction() -> None:
+    """PI2D on q'' = u + 4e4 q^3 (region_pi2d_quartic_escape.toml: it escapes from |q| = 0.02).
+    Whenever LAS passes, the proven sublevel set {V <= c} must be a region of attraction: the loop
+    is simulated (scipy, written here by hand from the law, not from the model) from points on its
+    boundary, and -V' is sampled there."""
+    import numpy as np
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+
+    status, _ = verdict("region_pi2d_quartic_escape.toml", "las-ball")
+    if status != "pass":
+        return
+    claim = next(c for c in verify_spec(load_spec(HERE / "region_pi2d_quartic_escape.toml")).claims
+                 if c.id == "las-ball")
+    P = np.array([[float(sp.Rational(v)) for v in row] for row in claim.evidence["P"]])
+    c = float(sp.Rational(claim.evidence["level"]))
+
+    def loop(_t, x):  # x = (q~, q', theta, z) of Prop. 7; q_d = 0, u* = 0, qc = theta - B q
+        q, dq, th, z = x
+        return [dq, -10 * q - 5 * th + z + 4e4 * q**3, -20 * th + 20 * dq, -(q - th)]
+
+    rng = np.random.default_rng(1)
+    L = np.linalg.cholesky(P)
+    u = rng.normal(size=(40, 4))
+    u *= np.sqrt(c) / np.linalg.norm(u, axis=1, keepdims=True)
+    for x0 in np.linalg.solve(L.T, u.T).T:
+        assert -2 * x0 @ P @ np.array(loop(0, x0)) > 0
+        path = solve_ivp(loop, [0, 60], x0, rtol=1e-9, atol=1e-14, t_eval=np.linspace(0, 60, 61)).y.T
+        values = np.einsum("ni,ij,nj->n", path, P, path)
+        assert values.max() <= c * (1 + 1e-9) and values[-1] < 1e-2 * c  # stays in {V <= c}, converges
+
+
+def test_sampled_constants_are_on_the_optimistic_side(monkeypatch) -> None:
+    """eps* / sigma* are refuted with the sampled constants, which must be optimistic: lambda_K at
+    least lambda_min(sym K) and |K|^2 at most lambda_max(K'K). They were the proven bounds (the
+    other side, ~1e-9 relative, up to 1e-3 when the float eigenvalue needs the larger slack). With
+    the float eigenvalues forced off by 1e-4, the exact values 8 and 64 (K = Kd = 8) must still be
+    bounded on the refuting side."""
+    import sympy as sp
+
+    from nlverify.theory import global_pid as G
+    from nlverify.theory.bounds import Bound
+
+    spec = load_spec(HERE / "gpid_spring_eps_3_3.toml")
+    bounds = {b: Bound(b, "upper", 1.0, 1.0, "test") for b in G.BOUND_NAMES}
+    real = G.np.linalg.eigvalsh
+    monkeypatch.setattr(G.np.linalg, "eigvalsh", lambda A: real(A) * (1 - 1e-4))
+    c = G.constants_from(spec.model, bounds, sampled=True)
+    assert c.lam_K >= 8 and c.norm2_K <= 64
+    sound = G.constants_from(spec.model, bounds)
+    assert sound.lam_K <= 8 and sound.norm2_K >= 64
+
+
+def test_tomei_refutation_uses_optimistic_eigenvalues(monkeypatch) -> None:
+    """gamma > gamma* fails only when gamma <= a LOWER bound of gamma*. The sampled gamma* read
+    lambda_p, lambda_K off float eigenvalues: 1e-4 too small (forced here) made it 12.4251 > the
+    true 12.4238 (tomei_skew_kd_gamma_12_3.toml, by hand), and gamma = 12.424, above the true
+    gamma* but below the one of the looser sound d_M = 1.001 (12.4241), was refuted."""
+    import sympy as sp
+
+    from nlverify.theory import gain_conditions as gc
+    from nlverify.theory.bounds import Bound
+
+    real = gc._min_eig
+    monkeypatch.setattr(gc, "_min_eig", lambda M: real(M) * (1 - 1e-4))
+    spec = load_spec(HERE / "tomei_skew_kd_gamma_12_3.toml")
+    model, control = spec.model, spec.model.controller.structure
+    k = gc._gains(model, control)
+    k["gamma"] = sp.Matrix([[sp.Rational("12.424")]])
+    bounds = {"d_m": Bound("d_m", "lower", 1.0, 1.0, "test"), "d_M": Bound("d_M", "upper", 1.001, 1.0, "test"),
+              "k_c": Bound("k_c", "upper", 0.0, 0.0, "test")}
+    cond = gc._tomei_gamma(model, control, model.plant.structure, k, bounds)
+    assert cond.holds is not False, cond.detail
+    k["gamma"] = sp.Matrix([[sp.Rational("12.423")]])  # below 12.42381: a true refutation
+    assert gc._tomei_gamma(model, control, model.plant.structure, k, bounds).holds is False

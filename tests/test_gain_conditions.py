@@ -233,3 +233,31 @@ def test_kp_against_a_constant_stiffness_is_decided_exactly_at_the_boundary(tmp_
         cond = f.evidence["conditions"]["Kp > k_g I"]
         assert cond["holds"] is expected, (k2, kp, cond)
         assert cond.get("decided") == "exactly"
+
+
+def test_the_exact_stiffness_path_ignores_a_sat_potential(tmp_path):
+    # V = 5 sat(q) + q^2/2: the a.e. Hessian is the constant 1, but g jumps by 5 at |q| = 1, so
+    # k_g = 1 is false and "Kp = 3 > k_g" must not be decided from it
+    text = """
+[design]
+name = "sat-potential"
+[plant]
+kind = "euler_lagrange"
+coordinates = ["q"]
+inertia = [[1]]
+potential = "5*sat(q) + q**2/2"
+[controller]
+kind = "pid"
+kp = [3]
+kd = [2]
+ki = [1]
+q_d = [0]
+[[claims]]
+id = "gains"
+kind = "gain_conditions"
+"""
+    path = tmp_path / "sat.toml"
+    path.write_text(text)
+    f = _finding_claim(path, "gains")
+    assert f.holds is not True
+    assert f.evidence["conditions"]["Kp > k_g I"]["holds"] is None

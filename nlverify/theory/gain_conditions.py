@@ -154,6 +154,14 @@ def stability_ray(model: Model, control: ELControl, scale: Callable[[sp.Symbol],
     ``scale(σ)`` gives the gains at σ; ``direction`` is 'small' (stability for σ below a bound,
     e.g. K_I) or 'large' (above a bound, e.g. observer gains).
     """
+    from nlverify.theory.smoothness import kink_at
+
+    which = "sigma * K_I" if direction == "small" else "observer gains (sigma^2 Lp, sigma Ld)"
+    # on the loop that is linearized: pid_normalized's |y~| is replaced by its derivative there
+    loop = close_loop(model.plant, build_controller(model.plant, control, control.gains, linear=True))
+    kink = kink_at(loop.f, dict(zip(loop.states, loop.equilibrium)), model.numeric)
+    if kink is not None:  # a Jacobian at a kink decides nothing (and a False here would fail the claim)
+        return Condition(f"local stability along {which}", None, f"no linearization: {kink}", role="explicit")
     sigma = sp.Symbol("sigma_gain", positive=True)
     J = _linearization(model, control, scale(sigma))
 
@@ -168,7 +176,6 @@ def stability_ray(model: Model, control: ELControl, scale: Callable[[sp.Symbol],
     evidence: dict = {"linearization_at_sigma_1": format_matrix(J.xreplace({sigma: 1}).evalf(8))}
     bracket = _bracket(stable, direction, at_one)
     evidence.update(bracket)
-    which = "sigma * K_I" if direction == "small" else "observer gains (sigma^2 Lp, sigma Ld)"
     text = (f"along {which}: linearization Hurwitz at sigma = 1 is {at_one}; "
             f"stability is lost between sigma = {bracket.get('sigma_stable')} and {bracket.get('sigma_unstable')}")
     margin = None
@@ -236,11 +243,16 @@ def _bracket(stable: Callable, direction: str, at_one: bool | None, steps: int =
 # -- energy shaping -----------------------------------------------------------------------------
 def _shaping_condition(model: Model, control: ELControl, el: ELData) -> Condition:
     """∂²V/∂q² + B Kp Bᵀ ≻ 0 for all q: the shaped potential is strongly convex."""
+    from nlverify.theory.bounds import gradient_jump_reason
+
+    name = "shaped potential strongly convex: d2V/dq2 + B Kp B' > 0 for all q"
+    jump = gradient_jump_reason(model.numeric(el.V))
+    if jump is not None:
+        return Condition(name, None, f"{name}: {jump}", role="hypothesis")
     Kp = sp.Matrix(model.numeric(control.gains["kp"]))
     H = model.numeric(sp.hessian(el.V, el.q)) + sp.Matrix(el.B) * ((Kp + Kp.T) / 2) * sp.Matrix(el.B).T
     H = sp.Matrix(model.numeric(H))
     b = _eig_bound("shaped Hessian", H, el, "lower", 1e-3, 3000, "")
-    name = "shaped potential strongly convex: d2V/dq2 + B Kp B' > 0 for all q"
     if b.value is None:
         return Condition(name, None, f"{name}: {b.reason}", role="hypothesis")
     if b.value > 0:
@@ -343,7 +355,12 @@ def _kg_exact(M: sp.Matrix, H: sp.Matrix | None, factor, offset, label: str, wha
                      evidence=ev)
 
 
-def _potential_hessian(model: Model, el: ELData) -> sp.Matrix:
+def _potential_hessian(model: Model, el: ELData) -> sp.Matrix | None:
+    """∂²V/∂q², or None when it does not bound g (a sat in V: ``bounds.gradient_jump_reason``)."""
+    from nlverify.theory.bounds import gradient_jump_reason
+
+    if gradient_jump_reason(model.numeric(el.V)) is not None:
+        return None
     return sp.Matrix(model.numeric(sp.hessian(el.V, el.q)))
 
 
@@ -549,9 +566,13 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
     samples = [bounds[b].best_sample for b in ("d_m", "d_M", "k_c")]
     if None not in samples and samples[0] > 0:
         s_m, s_M, s_c = samples
-        lp, lK = _min_eig(Kp), _min_eig(Ks)
-        nK = float(np.linalg.norm(np.array(K.evalf(), dtype=float), 2))
-        sampled = max((2 * s_M + s_c / math.sqrt(2) + nK**2 / lp) / lK, 2 * s_M / math.sqrt(lp * s_m))
+        # the refuting side: lambda_p, lambda_K at least, |K|^2 at most the true values (exact Rayleigh
+        # quotients; a float eigenvalue below the true one made the sampled gamma* too large)
+        from nlverify.theory.global_pid import _rayleigh
+
+        lp, lK = float(_rayleigh(Kp, largest=False)), float(_rayleigh(Ks, largest=False))
+        nK2 = float(_rayleigh(K.T * K, largest=True))
+        sampled = max((2 * s_M + s_c / math.sqrt(2) + nK2 / lp) / lK, 2 * s_M / math.sqrt(lp * s_m))
         ev["gamma_star_sampled"] = sampled
         if float(gamma) <= _below(sampled):
             return Condition(name, False, f"{name}: gamma = {float(gamma):g} is not above gamma*, which is at least "
