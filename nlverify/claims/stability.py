@@ -27,7 +27,7 @@ def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
         return Finding(None, "the closed loop is not differentiable at the equilibrium", {"nonsmooth": kink},
                        f"{kink}; use a claim that does not linearize (lyapunov, simulation)")
     jac = sp.Matrix(model.numeric(loop.at_equilibrium(loop.jacobian())))
-    jac = jac.applyfunc(sp.simplify)
+    jac = jac.applyfunc(_tidy_constant)
     if _undefined(jac):
         # e.g. a Euclidean norm in the law (Kelly's PID): sympy's derivative is 0/0 at the origin
         return Finding(None, "the closed-loop Jacobian is not defined at the equilibrium",
@@ -51,6 +51,24 @@ def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
         return Finding(True, f"the closed-loop linearization is Hurwitz{extra}: locally exponentially stable",
                        evidence)
     return Finding(False, f"the closed-loop linearization is not Hurwitz: {why}", evidence)
+
+
+_SIMPLIFY_OPS = 40  # simplify (trigsimp) costs seconds on the large entries of a three-link arm
+
+
+def _tidy_constant(entry: sp.Expr) -> sp.Expr:
+    """A Jacobian entry (a constant) made readable and its exact zeros made explicit.
+
+    Small entries are simplified. A large one is kept as it is unless it is proven exactly zero:
+    the Hurwitz decision is rigorous either way (ball arithmetic, then exact Routh–Hurwitz), and
+    simplify on a 9-state arm's D(q_d)^-1 entries took 50 s of a 56 s claim."""
+    if entry.is_Rational or not entry.is_number:
+        return sp.simplify(entry) if not entry.is_number else entry
+    if sp.count_ops(entry) <= _SIMPLIFY_OPS:
+        return sp.simplify(entry)
+    from nlverify.theory.exact import _zero_as_rational_function
+
+    return sp.Integer(0) if _zero_as_rational_function(entry) else entry
 
 
 def _undefined(jac: sp.Matrix) -> bool:
