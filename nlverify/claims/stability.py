@@ -59,7 +59,8 @@ _SIMPLIFY_OPS = 40  # simplify (trigsimp) costs seconds on the large entries of 
 def _tidy_constant(entry: sp.Expr) -> sp.Expr:
     """A Jacobian entry (a constant) made readable and its exact zeros made explicit.
 
-    Small entries are simplified. A large one is kept as it is unless it is proven exactly zero:
+    Small entries are simplified. A large one is only brought to one fraction (cancel, cheap) and
+    set to 0 when proven exactly zero:
     the Hurwitz decision is rigorous either way (ball arithmetic, then exact Routh–Hurwitz), and
     simplify on a 9-state arm's D(q_d)^-1 entries took 50 s of a 56 s claim."""
     if entry.is_Rational or not entry.is_number:
@@ -68,7 +69,10 @@ def _tidy_constant(entry: sp.Expr) -> sp.Expr:
         return sp.simplify(entry)
     from nlverify.theory.exact import _zero_as_rational_function
 
-    return sp.Integer(0) if _zero_as_rational_function(entry) else entry
+    if _zero_as_rational_function(entry):
+        return sp.Integer(0)
+    tidy = sp.cancel(entry)  # one fraction, polynomial in its transcendental constants: cheap
+    return tidy if sp.count_ops(tidy) < sp.count_ops(entry) else entry
 
 
 def _undefined(jac: sp.Matrix) -> bool:
