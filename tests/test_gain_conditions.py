@@ -261,3 +261,16 @@ kind = "gain_conditions"
     f = _finding_claim(path, "gains")
     assert f.holds is not True
     assert f.evidence["conditions"]["Kp > k_g I"]["holds"] is None
+
+
+def test_a_non_symmetric_kp_fails_without_a_misleading_margin(tmp_path):
+    text = open("specs/pelican-pd-gravity.toml").read()
+    import re
+
+    text = re.sub(r"(?m)^kp = .*$", "kp = [[2, 3], [0, 2]]", text, count=1)
+    path = tmp_path / "nonsym.toml"
+    path.write_text(text)
+    f = _finding_claim(path, next(c.id for c in load_spec(path).claims if c.kind == "gain_conditions"))
+    assert f.holds is False
+    cond = next(v for k, v in f.evidence["conditions"].items() if k.startswith("Kp"))
+    assert cond["holds"] is False and cond["margin"] is None and "not symmetric" in cond["detail"]

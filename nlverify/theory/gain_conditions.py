@@ -115,13 +115,17 @@ def _pd_condition(name: str, M: sp.MatrixBase, diagonal: bool = False, symmetric
         return Condition(name, False, f"{name}: the proposition asks for a diagonal matrix; got {format_matrix(M)}")
     target = (M + M.T) / 2 if symmetric_part else M
     pd = exact_positive_definite(target)
-    margin = _min_eig(target) if M.rows else None
     what = "symmetric part " if symmetric_part else ""
+    if not symmetric_part and M != M.T and all(e.is_Rational for e in M):
+        # no eigenvalue margin: the symmetric part's would read as a positive margin of a failure
+        return Condition(name, False, f"{name}: not symmetric ({format_matrix(M)}); the proposition asks for a "
+                         "symmetric positive definite matrix")
+    margin = _min_eig(target) if M.rows else None
     if pd is None:
         return Condition(name, None, f"{name}: entries are not rational; cannot decide exactly", margin=margin)
     if pd:
         return Condition(name, True, f"{name}: {what}positive definite (exact LDL')", margin=margin)
-    return Condition(name, False, f"{name}: {what}not positive definite (or not symmetric)", margin=margin)
+    return Condition(name, False, f"{name}: {what}not positive definite", margin=margin)
 
 
 def _scaled_identity_gap(name: str, M: sp.MatrixBase, lower: float, sampled: float | None,
