@@ -195,13 +195,7 @@ def quadratic_v(A_exact: sp.Matrix, xi, weights=None, why: str | None = None) ->
     A = np.array(A_exact.evalf(30), dtype=float)
     k = A.shape[0]
     Pf = float_lyapunov(A, weights if weights is not None else np.ones(k))
-    P = sp.Matrix(k, k, lambda i, j: _rationalize(float(Pf[min(i, j), max(i, j)])))
-    ok, pd = _positive_definite(P)
-    if not ok:
-        raise Refused(f"the rounded Lyapunov matrix is not positive definite ({pd})")
-    x = sp.Matrix(xi)
-    return QuadraticV(sp.ImmutableMatrix(P), sp.expand((x.T * P * x)[0]), pd, _eig_bound(P, False),
-                      _eig_bound(P, True), why)
+    return _rational_quadratic_v(Pf, xi, why)
 
 
 class FloatScreen:
@@ -1515,9 +1509,10 @@ class EllipsoidUUB:
         return max(abs(float(self.center[i])) + math.sqrt(max(bd.c1, 0.0) * Pinv[i, i]) for i in range(self.k // 4))
 
 
-def _rational_quadratic_v(Pf: np.ndarray, xi) -> QuadraticV:
+def _rational_quadratic_v(Pf: np.ndarray, xi,
+                          why: str = "P proposed by the invariant-ellipsoid Gramian at the rest point") -> QuadraticV:
     """V = ξᵀPξ with P the float matrix rounded to rationals (8 digits); P ≻ 0 and its eigenvalue
-    bounds exact, as in ``quadratic_v``."""
+    bounds exact."""
     k = Pf.shape[0]
     P = sp.Matrix(k, k, lambda i, j: _rationalize(float(Pf[min(i, j), max(i, j)])))
     ok, pd = _positive_definite(P)
@@ -1525,7 +1520,7 @@ def _rational_quadratic_v(Pf: np.ndarray, xi) -> QuadraticV:
         raise Refused(f"the rounded Lyapunov matrix is not positive definite ({pd})")
     x = sp.Matrix(xi)
     return QuadraticV(sp.ImmutableMatrix(P), sp.expand((x.T * P * x)[0]), pd, _eig_bound(P, False),
-                      _eig_bound(P, True), "P proposed by the invariant-ellipsoid Gramian at the rest point")
+                      _eig_bound(P, True), why)
 
 
 def _float_containment(P0, P: np.ndarray) -> float | None:
