@@ -19,8 +19,10 @@ from collections.abc import Mapping, Sequence
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
 from flint import arb, arb_mat, ctx
+
+from nlverify.budget import charge_operations
+from nlverify.model.system import as_sympy
 
 __all__ = ["ArbEvaluator", "TaylorArbEvaluator", "MatrixArbEvaluator", "Program", "Unsupported", "ball_routh_hurwitz", "ball_matrix",
            "int_power"]
@@ -331,6 +333,7 @@ class Program:
         r = self._constants() + list(inputs)
         for fn, a, b in self._ops:
             r.append(fn(r[a], r[b]))
+        charge_operations(len(self._ops))  # the work budgets' unit: one arb operation
         return [r[i] for i in self._out]
 
     def run_mapping(self, values: Mapping[sp.Symbol, arb]) -> list[arb]:

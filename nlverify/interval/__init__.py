@@ -1,0 +1,1 @@
+"""Rigorous interval (ball) arithmetic: boxes, regions and the one box cover."""
