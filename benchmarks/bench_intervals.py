@@ -6,7 +6,7 @@ Run:  PYTHONPATH=. python benchmarks/bench_intervals.py [--before OLD_TREE] [--q
 ``--before OLD_TREE`` runs the same measurements a second time with ``PYTHONPATH=OLD_TREE`` (an
 unpacked older nlverify, e.g. ``mkdir /tmp/old && git archive 007f346 | tar -x -C /tmp/old``) and
 prints the two side by side. Only APIs both versions have are used (``ArbEvaluator(expr, vars)(values)``,
-``prove_smooth_las(model, region, seconds=...)``, ``el_bounds``), so the numbers compare like with like.
+``prove_smooth_las(model, region)``, ``el_bounds``), so the numbers compare like with like.
 Rates are for one evaluation on a small box near the equilibrium. Seconds are CPU seconds of this
 process (``time.process_time``): on a shared 2-core machine the wall clock moves by a factor 2-3
 with the load, CPU time much less.
@@ -102,7 +102,7 @@ def measure(quick: bool) -> dict:
                 inputs = [box[s] for s in states]
                 res[f"{name}|Hessian evals/s (compiled AD)"] = _rate(lambda: tay.at(inputs), 0.5)
         start = time.process_time()
-        proof = prove_smooth_las(model, region, seconds=20.0)
+        proof = prove_smooth_las(model, region)
         res[f"{name}|LAS seconds"] = time.process_time() - start
         res[f"{name}|LAS holds"] = proof.holds
         method = proof.evidence.get("method", "")

@@ -29,13 +29,20 @@ CASES = [
 
 
 def whole(name: str, kind: str, size) -> dict:
+    import inspect
+
     from nlverify.spec.loader import load_spec
     from nlverify.theory import energy_regions as R
     from nlverify.theory.energy import Region
 
     spec = load_spec(ROOT / "specs" / f"{name}.toml")
     t = time.process_time()
-    proof = R.prove_regional(spec.model, Region(kind, tuple(size)), seconds=20)
+    if "budget" in inspect.signature(R.prove_regional).parameters:  # work budgets (this tree)
+        from nlverify.budget import Budget
+
+        proof = R.prove_regional(spec.model, Region(kind, tuple(size)), Budget(20000, 200_000_000))
+    else:  # an older tree (--before): its time budget
+        proof = R.prove_regional(spec.model, Region(kind, tuple(size)), seconds=20)
     return {"holds": proof.holds, "cpu_s": round(time.process_time() - t, 2), "boxes": proof.boxes,
             "method": proof.evidence.get("method", "")}
 

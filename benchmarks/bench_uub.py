@@ -17,6 +17,7 @@ from pathlib import Path
 
 from scipy.optimize import brentq
 
+from nlverify.budget import Budget
 from nlverify.spec.loader import load_spec
 from nlverify.theory import energy_regions as R
 
@@ -25,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _run(model, label: str) -> None:
     cpu = time.process_time()
-    proof = R.prove_uub(model, 1.0, True, seconds=60)
+    proof = R.prove_uub(model, 1.0, True, Budget(60000, 600_000_000))
     cpu = time.process_time() - cpu
     if not proof.holds:
         print(f"{label:<28} inconclusive in {cpu:.1f} s")

@@ -319,7 +319,7 @@ def test_four_state_ball_holding_a_second_equilibrium_never_passes():
         path = Path(tmp) / "twin.toml"
         path.write_text(text)
         model = load_spec(path).model
-        proof = prove_smooth_las(model, Region(ball=Fraction(7, 2)), max_boxes=4000, seconds=10.0)
+        proof = prove_smooth_las(model, Region(ball=Fraction(7, 2)), max_boxes=4000)
         assert proof.holds is None
-        small = prove_smooth_las(model, Region(ball=Fraction(1, 2)), max_boxes=4000, seconds=10.0)
+        small = prove_smooth_las(model, Region(ball=Fraction(1, 2)), max_boxes=4000)
         assert small.holds is True, small.reason

@@ -18,7 +18,8 @@ from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
 from nlverify.spec.loader import load_spec
 from nlverify.theory import energy_regions as R
-from nlverify.theory.energy import Region
+from nlverify.budget import Budget
+from nlverify.interval.boxes import Region
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -144,7 +145,7 @@ def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
 
     e_star = brentq(residual, 2.0, 3.5)  # about 2.886, with e_hat = e and zero rates
     spec = _spec(tmp_path, OBSERVER.format(kp=5, lp=400, ld=40),
-                 f'region = {{ box = [{abs(e_star) + 0.1:.3f}, 1, {abs(e_star) + 0.1:.3f}, 1] }}\ntime_budget = 5')
+                 f'region = {{ box = [{abs(e_star) + 0.1:.3f}, 1, {abs(e_star) + 0.1:.3f}, 1] }}\nmax_boxes = 4000')
     f = _finding(spec)
     # the region may hold e*, but a sound certificate's level set cannot: V(x*) > c
     if f.holds:
@@ -233,12 +234,12 @@ def test_two_link_observer_loop_is_certified_and_the_size_guard_still_refuses(mo
     # the 8-state Pelican loop: -V' in product form through the compiled evaluator (forward-mode
     # Hessian, no symbolic expansion) proves ball 0.1 in seconds; the size guard stays for larger loops
     spec = load_spec(ROOT / "specs" / "pelican-pd-observer.toml")
-    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), seconds=20)
+    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
     assert proof.holds is True, [s.detail for s in proof.steps]
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]]), dtype=float)
     assert float(proof.level) <= np.linalg.eigvalsh(P).min() * 0.01 * (1 + 1e-12)
     monkeypatch.setattr(R, "MAX_FIELD_OPS", 100)
-    refused = R.prove_regional(spec.model, Region("ball", (0.1,)), seconds=5)
+    refused = R.prove_regional(spec.model, Region("ball", (0.1,)), Budget(4000, 50_000_000))
     assert refused.holds is None
     assert any("operations" in s.detail for s in refused.steps if s.holds is None)
 

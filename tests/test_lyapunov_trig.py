@@ -131,12 +131,16 @@ def test_irrational_jacobian_that_is_not_hurwitz_does_not_pass(tmp_path):
     assert status(c) == "inconclusive"
 
 
-def test_time_budget_gives_inconclusive_not_pass():
+def test_work_budget_gives_inconclusive_not_pass():
     from nlverify.certify.conditions import Region
     from nlverify.certify.smooth import prove_smooth_las
     from nlverify.spec.loader import load_spec
 
     model = load_spec(ROOT / "specs" / "pendulum-pd.toml").model
-    proof = prove_smooth_las(model, Region(ball=Fraction(1, 2)), seconds=0.0)
+    # the proof needs 57 boxes and about 30 000 interval operations: either budget can stop it
+    proof = prove_smooth_las(model, Region(ball=Fraction(1, 2)), max_boxes=20)
     assert proof.holds is None
-    assert "time budget" in proof.reason
+    assert "work budget of 20 boxes" in proof.reason
+    proof = prove_smooth_las(model, Region(ball=Fraction(1, 2)), max_operations=1_000)
+    assert proof.holds is None
+    assert "interval operations (max_operations)" in proof.reason

@@ -43,8 +43,9 @@ class SearchOutcome:
     found: Found | None
     attempts: list = field(default_factory=list)
     best_v: dict | None = None            # float candidate V (exponent -> float) for a counterexample
-    timings: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)  # seconds, for benchmarks only: never a verdict
     boundary_infeasible: bool = False     # the last attempt's margin-0 solve had no solution
+    solves: int = 0                       # SDP solves so far: the unit of the search budgets
 
 
 def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
@@ -189,6 +190,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="a
             break
         p, d = (reduced if on_face else (prog, data))
         res = solve(p, d, margin=margin, relaxation=setup.relaxation)
+        outcome.solves += 1
         outcome.timings["solve"] = outcome.timings.get("solve", 0.0) + res.solve_seconds + res.compile_seconds
         label = f"{tag}margin {margin:g}{' on the reduced face' if on_face else ''}"
         if not res.usable:
@@ -397,7 +399,8 @@ def _search_local(loop, setup, outcome):
 
 #: R / r ratios tried by the shell search (V' < 0 on B_R, B_r inside {V <= 1} inside B_R).
 SHELL_RATIOS = (1.06, 1.15, 1.35, 1.8, 3.0)
-SHELL_SECONDS = 30.0
+#: The shell search's work budget: SDP solves (each a few tenths of a second at degree 4).
+MAX_SHELL_SOLVES = 120
 
 
 def _shell_found(loop, setup, outcome, r2: Fraction) -> Found | None:
@@ -420,7 +423,7 @@ def _search_shell(loop, setup, outcome) -> None:
     if loop.recast:
         return
     region = setup.region
-    start = time.perf_counter()
+    start = outcome.solves
     if region is not None and region.ball is not None:
         if outcome.found is None:
             found = _shell_found(loop, setup, outcome, Fraction(region.ball) ** 2)
@@ -436,8 +439,8 @@ def _search_shell(loop, setup, outcome) -> None:
         outcome.found, r2 = found, Fraction(1, 100)
     bad = None  # smallest radius^2 that failed
     for _ in range(8):  # grow the radius by 15 % until a failure, then bisect twice
-        if time.perf_counter() - start > SHELL_SECONDS:
-            outcome.attempts.append(f"shell search stopped after {SHELL_SECONDS:g} s")
+        if outcome.solves - start >= MAX_SHELL_SOLVES:
+            outcome.attempts.append(f"shell search stopped after {MAX_SHELL_SOLVES} SDP solves (its work budget)")
             return
         if bad is None:
             trial = r2 * Fraction(529, 400)  # (1.15)^2

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -36,12 +35,14 @@ import numpy as np
 import sympy as sp
 from flint import arb, arb_mat, ctx, fmpq
 
+from nlverify.budget import Budget
 from nlverify.certify.exact import ldl_factors
+from nlverify.interval.boxes import Region as Box
+from nlverify.interval.cover import Settle, cover
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.printer import format_expr
 from nlverify.theory.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
 from nlverify.theory.bounds import _up, matrix_min_eig_lower
-from nlverify.theory.energy import Region as Box, _cover
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 from nlverify.theory.linearized_certificate import _positive_definite, lyapunov_matrix
 
@@ -232,12 +233,11 @@ def _preconditioner_at_zero(H: TaylorArbEvaluator, k: int) -> arb_mat | None:
 class _Prover:
     """-V' > 0 on {V <= c} \\ {0}, for one c at a time (boxes counted over all calls)."""
 
-    def __init__(self, states, P: sp.Matrix, V, minus_vdot, max_boxes: int, seconds: float):
-        self.states, self.k, self.max_boxes = states, len(states), max_boxes
-        # a time budget too: interval evaluation of a large -V' (robot arms) is slow per box. CPU
-        # time of this process, not wall-clock: on a loaded 2-core machine the wall clock would turn
-        # the same proof into pass or inconclusive depending on what else runs
-        self.deadline, self.seconds, self.timed_out = time.process_time() + seconds, seconds, False
+    def __init__(self, states, P: sp.Matrix, V, minus_vdot, budget: Budget):
+        # the budget counts interval operations as well as boxes: a box of a robot arm's large -V'
+        # costs a hundred times a pendulum's, and a count (unlike a clock) gives every machine the
+        # same answer
+        self.states, self.k, self.budget = states, len(states), budget
         self.Pinv = P.inv()
         # compiled once: V and -V' with their gradients (centred forms), -V' with its Hessian
         self.V_b = _Bounder(V, states)
@@ -249,11 +249,6 @@ class _Prover:
         self.grad_zero = True
         self.boxes = 0
         self.convex: list[Box] = []  # boxes about 0 with Hess(-V') > 0 proven, for every later level
-
-    def _late(self) -> bool:
-        if time.process_time() > self.deadline:
-            self.timed_out = True
-        return self.timed_out
 
     def _hess_pd(self, box) -> bool:
         _, _, H = self.H_ev.at(_box_balls(box))
@@ -277,19 +272,26 @@ class _Prover:
                 if all(a <= b for a, b in zip(reg.size, done.size)):
                     return done
             tiny = 1e-3 * max(reg.size)
-            ok, count = _cover(reg.root(self.k), lambda b: "fail" if self._late() else "done" if self._hess_pd(b)
-                               else ("fail" if max(hi - lo for lo, hi in b) < tiny else "split"),
-                               self.max_boxes // 8)
-            self.boxes += count
-            if ok:
+            res = cover(reg.root(self.k), lambda b: Settle.DONE if self._hess_pd(b)
+                        else (Settle.STUCK if max(hi - lo for lo, hi in b) < tiny else Settle.SPLIT),
+                        self.budget, max_boxes=self.budget.max_boxes // 8)
+            self.boxes += res.boxes
+            if res.proven:
                 self.convex.append(reg)
                 return reg
+            if self.budget.exhausted():
+                return None
         return None
+
+    @property
+    def exhausted(self) -> bool:
+        """The shared work budget is used up: later levels cannot be tried either."""
+        return self.budget.exhausted() is not None
 
     def prove(self, c: sp.Rational) -> tuple[bool, str]:
         hull = self.hull(c)
         N = self.convex_box(hull)
-        if N is None and self.timed_out:
+        if N is None and self.exhausted:
             return False, self._budget()
         if N is None:
             return False, ("the Hessian of -V' could not be proven positive definite on any box about the "
@@ -299,22 +301,21 @@ class _Prover:
         tiny = 1e-4 * max(hull)
 
         def classify(box):
-            if self._late():
-                return "fail"
             if N.inside(box):
-                return "done"
+                return Settle.DONE
             # -V' first: on a robot arm it settles nearly every box, also outside {V <= c}
             if self.f_b.lower_exceeds(box, zero_ball):
-                return "done"
+                return Settle.DONE
             if self.V_b.lower_exceeds(box, c_ball):
-                return "done"  # the box misses {V <= c}
-            return "fail" if max(hi - lo for lo, hi in box) < tiny else "split"
+                return Settle.DONE  # the box misses {V <= c}
+            return Settle.STUCK if max(hi - lo for lo, hi in box) < tiny else Settle.SPLIT
 
-        ok, count = _cover(tuple((-h, h) for h in hull), classify, self.max_boxes)
+        res = cover(tuple((-h, h) for h in hull), classify, self.budget)
+        count = res.boxes
         self.boxes += count
-        if not ok and self.timed_out:
+        if not res.proven and self.exhausted:
             return False, self._budget()
-        if not ok:
+        if not res.proven:
             return False, f"interval bounds could not show -V' > 0 on {{V <= {c}}} ({count} boxes)"
         return True, (f"-V' > 0 on {{V <= {c}}} minus 0: interval Hessian of -V' > 0 on "
                       f"{N.describe([s.name for s in self.states])} (with -V'(0) = 0, grad = 0 exact), and an "
@@ -322,8 +323,8 @@ class _Prover:
 
 
     def _budget(self) -> str:
-        return (f"the time budget of {self.seconds:g} CPU s for interval arithmetic ran out ({self.boxes} boxes); "
-                "the loop's -V' is too costly to bound box by box in this dimension")
+        return (f"{self.budget.exhausted()} ({self.boxes} boxes); the loop's -V' is too costly to bound box by box "
+                "in this dimension, or the level is too close to the largest provable one")
 
 
 def _v_text(states, shift, P) -> str:
@@ -331,16 +332,22 @@ def _v_text(states, shift, P) -> str:
     return format_expr(sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0])
 
 
-def prove_smooth_las(model: Model, region, max_boxes: int = 20000, seconds: float = 20.0) -> SmoothProof:
+#: Default work budget of one smooth-LAS proof: boxes examined, and arb operations executed by the
+#: compiled programs (about 20 s of interval arithmetic on the 2-core CI machine).
+MAX_BOXES = 20000
+MAX_OPERATIONS = 200_000_000
+
+
+def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
+                     max_operations: int = MAX_OPERATIONS) -> SmoothProof:
     """LAS with ``region`` (``certify.conditions.Region``: ball, box or estimate) for a non-polynomial loop."""
-    t0 = time.perf_counter()
     ev: dict = {"closed_loop": "not polynomial: interval-arithmetic path (quadratic V from the linearization)"}
     if region is None:
         return SmoothProof(None, "no Lyapunov certificate attempted", ev,
                            "a non-polynomial loop needs a region: { ball = r }, { box = ... } or { estimate = true }")
     try:
         states, shift, A, A_used, P, V, minus_vdot, pd_why = _setup(model)
-        prover = _Prover(states, P, V, minus_vdot, max_boxes, seconds)
+        prover = _Prover(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
     except _Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
     except Unsupported as exc:
@@ -386,7 +393,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = 20000, seconds: floa
                 lo, why, ok = c, w, True
             else:
                 hi = c
-            if prover.timed_out:
+            if prover.exhausted:
                 break
             if hi is None:
                 c = c * 4
@@ -406,7 +413,6 @@ def prove_smooth_las(model: Model, region, max_boxes: int = 20000, seconds: floa
         ev.update({"level": str(c), "ball_radius_squared": str(radius2),
                    "region": f"{{V <= {c}}} ⊇ ball |e| <= {math.sqrt(float(radius2)) * (1 - 1e-9):.6g}"})
     ev["method"] = f"interval arithmetic (arb) over {prover.boxes} boxes"
-    ev["time_s"] = round(time.perf_counter() - t0, 3)
     if not ok:
         return SmoothProof(None, "no region of attraction could be proven", ev,
                            f"{why}. Try a smaller ball, or region = {{ estimate = true }}")

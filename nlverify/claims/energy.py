@@ -16,7 +16,10 @@ from his Lyapunov function (``theory.adaptive_pd``).
 
 Options: ``property`` = "GAS" | "LAS" (default GAS for energy templates, LAS for pid),
 ``epsilon`` (pid: a fixed ε instead of the search), ``region = { ball = r }`` or
-``{ box = [h_1, ..., h_2n] }`` (half-widths for (q - q_d, q')), ``max_boxes``.
+``{ box = [h_1, ..., h_2n] }`` (half-widths for (q - q_d, q')), and the work budget:
+``max_boxes`` (boxes examined by one proof), ``max_operations`` (interval operations of one
+proof) and ``max_candidates`` (pid: the ε, region pairs tried). Budgets count work, never
+seconds, so every machine gets the same verdict.
 """
 
 from __future__ import annotations
@@ -24,10 +27,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import time
-
 import sympy as sp
 
+from nlverify.budget import Budget
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
@@ -36,11 +38,17 @@ from nlverify.spec.printer import format_expr
 from nlverify.spec.reader import TableReader
 
 _DEFAULT_BALLS = (0.5, 0.2, 0.1)
+#: Default work budgets (about 20 s of interval arithmetic on the 2-core CI machine for a regional
+#: proof). Regional proofs: one budget for the whole claim; pid: one per (epsilon, region) tried.
+MAX_BOXES = {"regional": 20000, "strict": 6000}
+MAX_OPERATIONS = 200_000_000
+MAX_CANDIDATES = 2 * len(_DEFAULT_BALLS)
 
 
 def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     from nlverify.spec.el_controllers import ELControl
-    from nlverify.theory.energy import ENERGY_KINDS, STRICT_KINDS, Region
+    from nlverify.interval.boxes import Region
+    from nlverify.theory.energy import ENERGY_KINDS, STRICT_KINDS
 
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl):
@@ -87,10 +95,19 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
                 sizes.append(float(v))
             region = Region("box", tuple(sizes))
         table.finish()
-    max_boxes = reader.integer("max_boxes", 20000 if regional else 6000, minimum=100)
-    budget = float(reader.number("time_budget", 20 if regional else 8, positive=True))
-    return {"property": prop, "epsilon": eps, "region": region, "max_boxes": max_boxes, "time_budget": budget,
-            **extra}
+    if reader.has("time_budget"):
+        raise reader.error("time_budget is no longer an option: a verdict must not depend on how busy the machine is",
+                           "time_budget", suggestion="Budgets count work instead: use max_boxes (boxes examined), "
+                           "max_operations (interval operations) or, for pid, max_candidates (epsilon values tried); "
+                           "to stop a long run, use nlverify check --timeout SECONDS.")
+    max_boxes = reader.integer("max_boxes", MAX_BOXES["regional" if regional else "strict"], minimum=100)
+    max_operations = reader.integer("max_operations", MAX_OPERATIONS, minimum=10_000)
+    max_candidates = reader.integer("max_candidates", MAX_CANDIDATES, minimum=1)
+    if max_candidates != MAX_CANDIDATES and kind not in STRICT_KINDS:
+        raise reader.error(f"max_candidates counts the epsilon values of a pid certificate; the {kind} certificate "
+                           "has none", "max_candidates", suggestion="Remove max_candidates.")
+    return {"property": prop, "epsilon": eps, "region": region, "max_boxes": max_boxes,
+            "max_operations": max_operations, "max_candidates": max_candidates, **extra}
 
 
 def _read_regional(reader: TableReader, model: Model, prop: str) -> dict[str, Any]:
@@ -177,6 +194,7 @@ def _check_energy_kind(model: Model, opts, d_m) -> Finding:
 
 
 def _check_strict_kind(model: Model, opts) -> Finding:
+    from nlverify.interval.boxes import Region
     from nlverify.theory import energy as E
 
     template = E.strict_template(model)
@@ -197,11 +215,11 @@ def _check_strict_kind(model: Model, opts) -> Finding:
     e_vars, sub = E.error_coordinates(model)
     f = sp.expand(-vdot).xreplace(sub)
     W = model.numeric(template.W).xreplace(sub)
-    regions = [opts["region"]] if opts["region"] is not None else [E.Region("ball", (r,)) for r in _DEFAULT_BALLS]
+    regions = [opts["region"]] if opts["region"] is not None else [Region("ball", (r,)) for r in _DEFAULT_BALLS]
     el, q_d = model.plant.structure, model.controller.structure.q_d
     names = [format_expr(s - model.numeric(d)) for s, d in zip(el.q, q_d)] + [s.name for s in el.dq]
     tried: list[dict] = []
-    start = time.monotonic()
+    attempts = 0
     kind = model.controller.structure.kind
     for region in regions:
         vdot_here = vdot
@@ -222,10 +240,13 @@ def _check_strict_kind(model: Model, opts) -> Finding:
                           "note": "no epsilon in [1e-3, 100] makes W and -V' positive definite at the set-point"})
             continue
         for eps in candidates:
-            if time.monotonic() - start > opts["time_budget"]:
-                tried.append({"region": region.describe(names), "epsilon": str(eps), "note": "time budget spent"})
+            if attempts >= opts["max_candidates"]:
+                tried.append({"region": region.describe(names), "epsilon": str(eps),
+                              "note": f"not tried: max_candidates = {opts['max_candidates']} proofs were attempted"})
                 continue
-            proof = E.prove_strict(model, template, eps, region, vdot_here, opts["max_boxes"], names)
+            attempts += 1
+            proof = E.prove_strict(model, template, eps, region, vdot_here,
+                                   Budget(opts["max_boxes"], opts["max_operations"]), names)
             tried.append({"epsilon": str(eps), "region": region.describe(names), "holds": proof.holds,
                           "boxes": proof.boxes, "steps": _steps(proof.steps)})
             if proof.holds:
@@ -255,8 +276,8 @@ _PROPOSITION = {"pd_observer": "Proposition 8", "pi2d": "Proposition 7",
 def _check_regional(model: Model, opts) -> Finding:
     """pd_observer (Prop. 8) and pi2d (Prop. 7): the quadratic V of the linearization, proven on a
     region (LAS) or on an annulus with bounded inputs (UUB)."""
+    from nlverify.interval.boxes import Region
     from nlverify.theory import energy_regions as R
-    from nlverify.theory.energy import Region
 
     kind = model.controller.structure.kind
     prop = _PROPOSITION[kind]
@@ -271,14 +292,14 @@ def _check_regional(model: Model, opts) -> Finding:
                        "conditions) and the Coriolis terms defeat a global quadratic bound", evidence,
                        'claim property = "LAS" with a region' + (', or "UUB"' if kind == "pd_observer" else ""))
     if opts["property"] == "UUB":
-        proof = R.prove_uub(model, opts["initial_ball"], opts["drop_compensation"], opts["max_boxes"],
-                            opts["time_budget"])
+        proof = R.prove_uub(model, opts["initial_ball"], opts["drop_compensation"],
+                            Budget(opts["max_boxes"], opts["max_operations"]))
         evidence.update({"steps": _steps(proof.steps), **proof.evidence})
         if not proof.holds:
             failed = [s for s in proof.steps if s.holds is not True]
             return Finding(None, "uniform ultimate boundedness could not be proven", evidence,
                            "; ".join(f"{s.name}: {s.detail}" for s in failed)
-                           + " (try a smaller initial_ball, larger gains, or a larger time_budget)")
+                           + " (try a smaller initial_ball, larger gains, or a larger max_boxes / max_operations)")
         box = proof.evidence.get("ultimate_box", "")
         summary = (f"uniformly ultimately bounded: every trajectory from |x(0)| <= {proof.initial_radius:g} enters "
                    f"|x| <= eta = {proof.eta:.4g} ({box}) and stays (V' < 0 on an annulus, interval arithmetic)")
@@ -296,9 +317,9 @@ def _check_regional(model: Model, opts) -> Finding:
         evidence["template"] = ("quadratic V = e'Pe of the linearization; the normalization y~/(1 + |y~|) is not C^2 "
                                 "at 0, so -V' is bounded below by a smooth g (its remainder is at most "
                                 "|eps Ki| |y~|^2) and g > 0 is proven (see theory/normalized_pid.py)")
-        proof = prove_normalized_pid(model, region, opts["max_boxes"], opts["time_budget"])
+        proof = prove_normalized_pid(model, region, Budget(opts["max_boxes"], opts["max_operations"]))
     else:
-        proof = R.prove_regional(model, region, opts["max_boxes"], opts["time_budget"])
+        proof = R.prove_regional(model, region, Budget(opts["max_boxes"], opts["max_operations"]))
     evidence.update({"steps": _steps(proof.steps), **proof.evidence})
     if not proof.holds:
         failed = [s for s in proof.steps if s.holds is not True]

@@ -281,7 +281,6 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
         return _failure(model, prepared, outcome)
     found = outcome.found
     ev = _evidence_of(found, prepared.loop, found.setup.decrease)
-    ev["timings_s"] = {k: round(v, 4) for k, v in outcome.timings.items()}
     if path is not None:
         ev["certificate"] = f"not stored yet: run nlverify certify {model.file}"
     return Finding(True, _summary(found.setup.property, found, found.setup.decrease, prepared.loop), ev)

@@ -33,12 +33,15 @@ import numpy as np
 import sympy as sp
 from flint import arb, arb_mat
 
+from nlverify.budget import Budget
+from nlverify.interval.boxes import Region
+from nlverify.interval.cover import Settle, cover
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.el_controllers import ELControl
 from nlverify.spec.printer import format_expr
 from nlverify.theory.balls import ArbEvaluator, Unsupported
-from nlverify.theory.bounds import (_balls, _down, _eig_bound, _lower, _minimize, _split, interval_positive_definite,
+from nlverify.theory.bounds import (_balls, _down, _eig_bound, _lower, _minimize, interval_positive_definite,
                                     matrix_min_eig_lower)
 from nlverify.theory.gain_conditions import exact_positive_definite
 
@@ -383,65 +386,6 @@ def _lasalle_energy(model: Model, template: Template, tau: sp.Matrix) -> Step:
 
 # -- strict templates: a region, interval arithmetic --------------------------------------------
 @dataclass(frozen=True)
-class Region:
-    """{e : ‖e‖₂ ≤ r} (``ball``) or {e : |e_i| ≤ h_i} (``box``), e = (q − q_d, q')."""
-
-    kind: str
-    size: tuple[float, ...]
-
-    def describe(self, names: Sequence[str]) -> str:
-        if self.kind == "ball":
-            return f"|({', '.join(names)})| <= {self.size[0]:g}"
-        return ", ".join(f"|{n}| <= {h:g}" for n, h in zip(names, self.size))
-
-    def root(self, k: int) -> tuple:
-        h = [self.size[0]] * k if self.kind == "ball" else list(self.size)
-        return tuple((-x, x) for x in h)
-
-    def scaled(self, s: float) -> "Region":
-        return Region(self.kind, tuple(x * s for x in self.size))
-
-    def _norm2(self, box) -> tuple[float, float]:
-        lo = hi = 0.0
-        for (a, b), h in zip(box, self.size * (len(box) if self.kind == "ball" else 1)):
-            m = 0.0 if a <= 0 <= b else min(a * a, b * b)
-            M = max(a * a, b * b)
-            lo += m / (h * h) if self.kind == "box" else m
-            hi += M / (h * h) if self.kind == "box" else M
-        return lo, hi
-
-    def outside(self, box) -> bool:
-        """The box has no point of the region (conservative: False when unsure)."""
-        if self.kind == "box":
-            return any(b < -h or a > h for (a, b), h in zip(box, self.size))
-        lo, _ = self._norm2(box)
-        return lo > self.size[0] ** 2 * (1 + 1e-12)
-
-    def inside(self, box) -> bool:
-        """Every point of the box is in the region (conservative: False when unsure)."""
-        if self.kind == "box":
-            return all(-h <= a and b <= h for (a, b), h in zip(box, self.size))
-        _, hi = self._norm2(box)
-        return hi < self.size[0] ** 2 * (1 - 1e-12)
-
-
-def _cover(root, classify: Callable, max_boxes: int) -> tuple[bool, int]:
-    stack, count = [root], 0
-    while stack:
-        box = stack.pop()
-        count += 1
-        if count > max_boxes:
-            return False, count
-        verdict = classify(box)
-        if verdict == "done":
-            continue
-        if verdict == "fail":
-            return False, count
-        stack.extend(_split(box))
-    return True, count
-
-
-@dataclass(frozen=True)
 class StrictProof:
     holds: bool | None
     steps: tuple[Step, ...]
@@ -514,8 +458,10 @@ def epsilon_candidates(minus_vdot: sp.Expr, W: sp.Expr, e_vars, region: "Region"
 
 
 def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Region, vdot: sp.Expr,
-                 max_boxes: int = 6000, names: Sequence[str] | None = None) -> StrictProof:
-    """LAS with the region of attraction estimate {V ≤ c} ∩ (region × ℝ^z), for one ε."""
+                 budget: Budget, names: Sequence[str] | None = None) -> StrictProof:
+    """LAS with the region of attraction estimate {V ≤ c} ∩ (region × ℝ^z), for one ε.
+
+    ``budget`` bounds the work of the whole proof (its stages take fixed shares of its boxes)."""
     L = _Loop(model)
     num = model.numeric
     el = L.el
@@ -561,16 +507,20 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
     inner = None
     for s in (1.0, 0.5, 0.25, 0.125, 1 / 16, 1 / 32, 1 / 64):
         reg = region.scaled(s)
-        ok, count = _cover(reg.root(k), lambda b, reg=reg: "done" if reg.outside(b) or hess_pd(b)
-                           else ("fail" if max(hi - lo for lo, hi in b) < 1e-3 * max(reg.size) else "split"),
-                           max_boxes // 8)
-        total += count
-        if ok:
+        res = cover(reg.root(k), lambda b, reg=reg: Settle.DONE if reg.outside(b) or hess_pd(b)
+                    else (Settle.STUCK if max(hi - lo for lo, hi in b) < 1e-3 * max(reg.size) else Settle.SPLIT),
+                    budget, max_boxes=budget.max_boxes // 8)
+        total += res.boxes
+        if res.proven:
             inner = (s, reg)
             break
+        if budget.exhausted():
+            break
     if inner is None:
+        spent = budget.exhausted()
         steps.append(Step("-V' convex near the set-point", None,
-                          "the Hessian of -V' could not be proven positive definite on any neighbourhood tried"))
+                          "the Hessian of -V' could not be proven positive definite on any neighbourhood tried"
+                          + (f" ({spent})" if spent else "")))
         return StrictProof(None, tuple(steps), boxes=total)
     s, reg = inner
     steps.append(Step("-V' strictly convex near the set-point", True,
@@ -580,18 +530,18 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
     if s < 1.0:
         def positive(box):
             if region.outside(box) or reg.inside(box):
-                return "done"
+                return Settle.DONE
             if f_ev(_balls(box, e_vars)) > 0:
-                return "done"
-            return "fail" if max(hi - lo for lo, hi in box) < 1e-4 * max(region.size) else "split"
+                return Settle.DONE
+            return Settle.STUCK if max(hi - lo for lo, hi in box) < 1e-4 * max(region.size) else Settle.SPLIT
 
-        ok, count = _cover(region.root(k), positive, max_boxes)
-        total += count
-        if not ok:
-            steps.append(Step("-V' > 0 on the region", None,
-                              f"interval bounds could not show -V' > 0 on all of the region ({count} boxes)"))
+        res = cover(region.root(k), positive, budget)
+        total += res.boxes
+        if not res.proven:
+            why = res.detail or "interval bounds could not show -V' > 0 on all of the region"
+            steps.append(Step("-V' > 0 on the region", None, f"{why} ({res.boxes} boxes)"))
             return StrictProof(None, tuple(steps), boxes=total)
-        steps.append(Step("-V' > 0 on the region", True, f"interval lower bound > 0 on {count} boxes covering "
+        steps.append(Step("-V' > 0 on the region", True, f"interval lower bound > 0 on {res.boxes} boxes covering "
                           "the region outside the convex neighbourhood"))
     # 3. V positive definite at the set-point; V − W ≥ 0
     X0 = dict(zip(L.loop.states, [num(v) for v in L.loop.equilibrium]))
@@ -612,7 +562,7 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
     # 4. the level c: W > c on the region's boundary. First by convexity: S'Hess(W)S >= mu I on
     # the region gives W(x) >= (mu/2) x'(S^-T S^-1)x >= (mu/2) lambda_min(S^-T S^-1) |x|^2 (W(0) = 0,
     # grad W(0) = 0 exact); else by branch and bound of W on the boundary itself.
-    level, count = _convex_level(W, e_vars, region, max_boxes // 4)
+    level, count = _convex_level(W, e_vars, region, budget)
     bb, count2 = _boundary_min(W_ev, e_vars, region)
     total += count + count2
     how = "convexity of W" if level >= bb else "arb branch and bound of W on the boundary"
@@ -652,7 +602,7 @@ def _preconditioner(H: sp.Matrix, e_vars) -> arb_mat | None:
     return arb_mat([[arb(float(x)) for x in row] for row in Sf])
 
 
-def _convex_level(W: sp.Expr, e_vars, region: Region, max_boxes: int) -> tuple[float, int]:
+def _convex_level(W: sp.Expr, e_vars, region: Region, budget: Budget) -> tuple[float, int]:
     """(mu/2) lambda_min(S^-T S^-1) rho^2, a sound lower bound of W on the region's boundary when
     S'Hess(W)S >= mu I > 0 over the region (rho: the radius, or the smallest half-width); -inf
     when W(0) = 0, grad W(0) = 0 cannot be proven or the Hessian bound fails."""
@@ -675,16 +625,17 @@ def _convex_level(W: sp.Expr, e_vars, region: Region, max_boxes: int) -> tuple[f
 
     def classify(box):
         if region.outside(box):
-            return "done"
+            return Settle.DONE
         M = S.transpose() * arb_mat([[h(_balls(box, e_vars)) for h in row] for row in H_ev]) * S
         lb = matrix_min_eig_lower([[M[i, j] for j in range(k)] for i in range(k)])
         if lb > 0:
             worst[0] = min(worst[0], lb)
-            return "done"
-        return "fail" if max(hi - lo for lo, hi in box) < 1e-3 * max(region.size) else "split"
+            return Settle.DONE
+        return Settle.STUCK if max(hi - lo for lo, hi in box) < 1e-3 * max(region.size) else Settle.SPLIT
 
-    ok, count = _cover(region.root(k), classify, max_boxes)
-    if not ok:
+    res = cover(region.root(k), classify, budget, max_boxes=budget.max_boxes // 4)
+    count = res.boxes
+    if not res.proven:
         return -math.inf, count
     Sinv = S.inv()
     G = Sinv.transpose() * Sinv

@@ -37,7 +37,6 @@ ellipsoid from matrix bounds (interval Jacobian on the box hull, interval LDLᵀ
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -45,11 +44,14 @@ import numpy as np
 import sympy as sp
 from flint import arb, arb_mat, fmpq
 
+from nlverify.budget import Budget
+from nlverify.interval.boxes import Region
+from nlverify.interval.cover import Settle, cover
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.printer import format_expr
 from nlverify.theory.balls import ArbEvaluator, Unsupported
 from nlverify.theory.bounds import _balls, _down, _up, interval_positive_definite
-from nlverify.theory.energy import Region, Step, _cover
+from nlverify.theory.energy import Step
 from nlverify.theory.exact import decide_zero, routh_hurwitz
 from nlverify.theory.linearized_certificate import _positive_definite
 
@@ -595,17 +597,16 @@ def _hull_text(c: sp.Rational, P: sp.Matrix, names) -> str:
                      for i, nm in enumerate(names))
 
 
-def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds: float = 20.0) -> RegionalProof:
+def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProof:
     """LAS of a pd_observer / pi2d loop on ``region`` (in the article's coordinates ξ).
 
     First the quadratic-part bound (``QuadraticPart``: κV against a Lagrange remainder, one interval
     Hessian per field component, no subdivision), with weights chosen for it; when it does not
     reach the region's level, the box cover of ``certify.smooth`` (interval Hessian of −V' near 0,
-    lower bounds of −V' elsewhere) with weights chosen for that. ``seconds`` is CPU time.
+    lower bounds of −V' elsewhere) with weights chosen for that, within ``budget``.
     """
     from nlverify.certify.smooth import _Prover
 
-    t0, cpu0 = time.perf_counter(), time.process_time()
     steps: list[Step] = []
     el = model.plant.structure
     if any(sp.Matrix(el.F).has(f) for f in (sp.sign, sp.Abs, sp.Heaviside)):
@@ -635,8 +636,6 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
         H0 = hessians.at_zero()
         attempts, seen = [], []
         for margin in QP_MARGINS:
-            if time.process_time() - cpu0 > seconds / 2:
-                break
             weights, estimate = quadratic_part_weights(Af, H0, region, margin)
             if weights is None or estimate <= 1 or any(np.array_equal(weights, w) for w in seen):
                 continue  # (estimate <= 1: a float hint that the bound cannot reach the level)
@@ -657,7 +656,7 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
                             "method": "quadratic part against a matrix bound of the Lagrange remainder (no box subdivision)",
                             "level_max_hint": f"{qp.level_max:.4g} (float estimate with this box's Hessians)",
                             "sublevel_hull": _hull_text(c, Q.P, names), "attempts": len(attempts),
-                            "boxes": 0, "time_s": round(time.perf_counter() - t0, 2),
+                            "boxes": 0,
                             "ball_inside": f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"}
                 return RegionalProof(True, tuple(steps), c, 0, evidence)
         tried = {"quadratic_part": attempts or ["no weights with an estimated margin"]}
@@ -683,8 +682,7 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
         size_guard(wh)
         u = sp.Matrix(wh.u)
         minus_vdot = -2 * (u.T * (wh.P * wh.F0))[0]  # product form: compiled as is, no expansion
-        left = max(seconds - (time.process_time() - cpu0), 0.1)
-        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, max_boxes, left)
+        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, budget)
     except Refused as exc:
         steps.append(Step("interval proof set-up", None, str(exc)))
         return RegionalProof(None, tuple(steps), evidence=tried)
@@ -697,7 +695,7 @@ def prove_regional(model: Model, region: Region, max_boxes: int = 20000, seconds
                 "method": "box cover (interval Hessian of -V' near 0, lower bounds of -V' elsewhere)",
                 "whitening": "the interval proof runs in u with x = T u, T = " + str(wh.T.tolist()),
                 "sublevel_hull": _hull_text(c, Q.P, names),
-                "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2), **tried}
+                "boxes": prover.boxes, **tried}
     steps.append(_sublevel_step(region, c, names))
     if not ok and tried.get("quadratic_part"):
         why = f"{why}; before it, the quadratic-part bound: {tried['quadratic_part'][-1]}"
@@ -960,7 +958,7 @@ class UUBProof:
 class _Annulus:
     """−V' ≥ a(ξ) − 2‖h(ξ)‖Δ(ξ) > 0 on {c1 ≤ V ≤ c2}, box by box (arb)."""
 
-    def __init__(self, w: "Whitened", delta_const: arb, k_f2: sp.Rational, max_boxes: int, seconds: float):
+    def __init__(self, w: "Whitened", delta_const: arb, k_f2: sp.Rational, budget: Budget):
         xi = sp.Matrix(w.u)
         self.xi = w.u
         self.k = len(self.xi)
@@ -981,15 +979,17 @@ class _Annulus:
         self.dq_ev = [ArbEvaluator(e, self.xi) for e in w.dq]
         self.V_ev = ArbEvaluator(w.V, self.xi)
         self.Pinv = P.inv()
-        self.max_boxes, self.seconds = max_boxes, seconds
-        self.deadline = time.perf_counter() + seconds
-        self.timed_out = False
+        self.budget = budget
         self.boxes = 0
         # float copies, for proposing c1 only
         self.a_f = sp.lambdify(self.xi, a, "numpy")
         self.h_f = sp.lambdify(self.xi, list(h), "numpy")
         self.V_f = sp.lambdify(self.xi, w.V, "numpy")
         self.dq_f = sp.lambdify(self.xi, list(w.dq), "numpy")
+
+    @property
+    def exhausted(self) -> bool:
+        return self.budget.exhausted() is not None
 
     def hull(self, c: sp.Rational) -> tuple[float, ...]:
         return tuple(_up(math.sqrt(float(c * self.Pinv[i, i])) * (1 + 1e-9)) for i in range(self.k))
@@ -1042,41 +1042,40 @@ class _Annulus:
         best = [math.inf]
 
         def classify(box):
-            if time.perf_counter() > self.deadline:
-                self.timed_out = True
-                return "fail"
             balls = _balls(box, self.xi)
             Vb = self.V_ev(balls)
             if Vb < lo_c or Vb > hi_c:
-                return "done"  # inside {V < c1} or outside {V <= c2}
+                return Settle.DONE  # inside {V < c1} or outside {V <= c2}
             low = arb(max(_down(float(Vb.lower())), 0.0))
             m = self.margin(balls, lo_c if not low > lo_c else low)
             if m > 0:
                 best[0] = min(best[0], float(m.lower()))
-                return "done"
-            return "fail" if max(b - a for a, b in box) < tiny else "split"
+                return Settle.DONE
+            return Settle.STUCK if max(b - a for a, b in box) < tiny else Settle.SPLIT
 
-        ok, count = _cover(tuple((-h, h) for h in hull), classify, self.max_boxes)
+        res = cover(tuple((-h, h) for h in hull), classify, self.budget)
+        count = res.boxes
         self.boxes += count
-        if not ok:
-            why = (f"the time budget of {self.seconds:g} s ran out ({self.boxes} boxes)" if self.timed_out
+        if not res.proven:
+            why = (f"{res.detail} ({self.boxes} boxes)" if self.exhausted
                    else f"interval bounds could not show V' < 0 on {{{c1} <= V <= {c2}}} ({count} boxes)")
             return False, why, 0.0
         return True, (f"V' <= -a + 2|h| Delta < 0 on {{{c1} <= V <= {c2}}}: arb lower bound of the margin "
                       f">= {_down(best[0]):.4g} on every box meeting the annulus ({count} boxes)"), _down(best[0])
 
 
-def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_boxes: int = 20000,
-              seconds: float = 20.0) -> UUBProof:
-    """Uniform ultimate boundedness with an explicit η, for initial conditions ‖x(0)‖ ≤ initial_radius."""
-    t0 = time.perf_counter()
+def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budget: Budget) -> UUBProof:
+    """Uniform ultimate boundedness with an explicit η, for initial conditions ‖x(0)‖ ≤ initial_radius.
+
+    The ellipsoid about the rest point is tried first (a fixed number of candidate P's, no boxes);
+    the annulus box cover, within ``budget``, only when it fails."""
     steps: list[Step] = []
     try:
         sys_ = uub_system(model, drop_compensation)
     except Refused as exc:
         return UUBProof(None, (Step("the loop with bounded inputs", None, str(exc)),))
     # 1. the ellipsoid about the rest point (matrix bounds, about a second); 2. the annulus box cover
-    ell = _prove_uub_ellipsoid(sys_, initial_radius, seconds / 2, t0)
+    ell = _prove_uub_ellipsoid(sys_, initial_radius)
     if ell.holds:
         return ell
     steps.extend(s for s in ell.steps if s.holds is not True)
@@ -1092,7 +1091,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
         Q = quadratic_v(A, sys_.coords.xi, weights, why)
         wh = whiten(sys_.coords.xi, sys_.F0, sys_.G, sp.Matrix(Q.P), A, sys_.dq_index)
         size_guard(wh)
-        ann = _Annulus(wh, sys_.delta_const, sys_.k_f2, max_boxes, seconds)
+        ann = _Annulus(wh, sys_.delta_const, sys_.k_f2, budget)
     except Refused as exc:
         steps.append(Step("quadratic V of the nominal linearization", None, str(exc)))
         return UUBProof(None, tuple(steps), evidence=ell.evidence)
@@ -1122,7 +1121,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
     ok, why, decay = ann.prove(hi, c2)
     tried.append({"c1": str(hi), "holds": ok, "detail": why})
     best = (hi, why, decay) if ok else None
-    while best is not None and not ann.timed_out and float(best[0]) / lo > 1.3:
+    while best is not None and not ann.exhausted and float(best[0]) / lo > 1.3:
         mid = _rationalize(math.sqrt(lo * float(best[0])))
         good, w, d = ann.prove(mid, c2)
         tried.append({"c1": str(mid), "holds": good, "detail": w})
@@ -1132,7 +1131,6 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, max_
             lo = float(mid)
     evidence["tried"] = tried
     evidence["boxes"] = ann.boxes
-    evidence["time_s"] = round(time.perf_counter() - t0, 2)
     if best is None:
         steps.append(Step("V' < 0 on an annulus", None, why))
         return UUBProof(None, tuple(steps), boxes=ann.boxes, evidence=evidence)
@@ -1423,16 +1421,15 @@ class EllipsoidUUB:
                               float(v_star.upper()), eta, t1, c1 if exact else None, c2 if exact else None)
 
     # choosing P -----------------------------------------------------------------------------------
-    def weights(self, r0: float, objective=None, seconds: float = math.inf, start=None,
+    def weights(self, r0: float, objective=None, start=None,
                 grid=(0.01, 0.1, 1.0, 10.0, 100.0)) -> tuple[np.ndarray | None, EllipsoidBound | None]:
         """W = diag(w) for AᵀP + PA = −W (A the Jacobian at ξ*) minimizing the estimated η (or
-        ``objective(bound, P)``): block weights from {0.01, ..., 100}⁴, then a coordinate-wise
-        refinement. Floats only: the proof decides."""
+        ``objective(bound, P)``): block weights from ``grid``⁴, then at most three rounds of a
+        coordinate-wise refinement. Floats only: the proof decides."""
         import itertools
 
         score_of = objective or (lambda bd, P: bd.eta)
         n = self.k // 4
-        deadline = time.process_time() + seconds
 
         def score(w):
             try:
@@ -1444,8 +1441,6 @@ class EllipsoidUUB:
 
         best, best_s, best_bd = None, math.inf, None
         for w in itertools.product(grid, repeat=4):
-            if time.process_time() > deadline:
-                break
             w = np.repeat(np.array(w), n)
             s, bd = score(w)
             if s < best_s:
@@ -1456,8 +1451,6 @@ class EllipsoidUUB:
             improved = False
             for i in range(self.k):
                 for f in (0.1, 0.3, 3.0, 10.0):
-                    if time.process_time() > deadline:
-                        break
                     w = best.copy()
                     w[i] *= f
                     s, bd = score(w)
@@ -1467,7 +1460,7 @@ class EllipsoidUUB:
                 break
         return best, best_bd
 
-    def gramian_candidates(self, r0: float, start=None, seconds: float = math.inf, objective=None):
+    def gramian_candidates(self, r0: float, start=None, objective=None):
         """Float P's of the invariant-ellipsoid family of the linear part: X = P⁻¹ solves
         (A + α/2)X + X(A + α/2)ᵀ + ggᵀ/α + εI = 0 (g = G at ξ*), the ellipsoid that
         x' = Ax + gδ, |δ| ≤ 1, keeps for every α in (0, 2 min |Re λ(A)|). Returns the (P, bound)
@@ -1475,7 +1468,6 @@ class EllipsoidUUB:
         from scipy.linalg import solve_continuous_lyapunov
 
         score_of = objective or (lambda bd, P: bd.eta)
-        deadline = time.process_time() + seconds
         ev = np.linalg.eigvals(self.A)
         if not (ev.real < 0).all():
             return None, None
@@ -1484,8 +1476,6 @@ class EllipsoidUUB:
         best, best_bd = None, None
         for frac in np.linspace(0.05, 0.95, 19):
             for eps in (1e-6, 1e-3):
-                if time.process_time() > deadline:
-                    return best, best_bd
                 alpha = a_max * frac
                 Q = g @ g.T / alpha
                 Q = Q + eps * max(float(np.trace(Q)), 1e-12) * np.eye(self.k)
@@ -1583,7 +1573,7 @@ def _proposal_text(proposal: np.ndarray) -> str:
     return f"P from A'P + PA = -W at x*, W = diag{_weights_text(proposal)}"
 
 
-def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float, seconds: float, t0: float) -> UUBProof:
+def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float) -> UUBProof:
     """UUB by ``EllipsoidUUB``: P chosen on floats for the smallest η, then the bound with P rational.
 
     Then in stages: the proven ultimate ellipsoid {V_k ≤ c1_k} is invariant, so it can serve as the
@@ -1592,19 +1582,15 @@ def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float, seconds: float, t0: float) 
     is a complete proof; every stage's ellipsoid contains the trajectories from its t1 on, so the
     ultimate box is their intersection and t1 the sum."""
     name = "V' < 0 outside an ellipsoid about the rest point (matrix bounds)"
-    cpu0 = time.process_time()
     stages: list[tuple] = []  # (weights, QuadraticV, EllipsoidBound)
     try:
         E = EllipsoidUUB(sys_)
         A = sp.Matrix(E.A.tolist())
         start = None
         while len(stages) < MAX_UUB_STAGES:
-            left = seconds - (time.process_time() - cpu0)
-            if left <= 0:
-                break
             grid = (0.01, 0.1, 1.0, 10.0, 100.0) if not stages else (0.01, 1.0, 100.0)
-            weights, hint = E.weights(r0, seconds=left / 2, start=start, grid=grid)
-            gram, gram_hint = E.gramian_candidates(r0, start=start, seconds=left / 2)
+            weights, hint = E.weights(r0, start=start, grid=grid)
+            gram, gram_hint = E.gramian_candidates(r0, start=start)
             if gram is not None and (hint is None or gram_hint.eta < hint.eta):
                 weights, hint = gram, gram_hint  # a full float P, not weights
             if weights is None:
@@ -1630,11 +1616,10 @@ def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float, seconds: float, t0: float) 
             start = (sp.Matrix(Q.P), bd.c1_exact)
         # one more V from the last ellipsoid, chosen for the position error (the ultimate box is
         # the intersection of all the proven ellipsoids, so a V that is good for e alone helps)
-        left = seconds - (time.process_time() - cpu0)
-        if stages and left > 0:
+        if stages:
             reach = E.position_reach
-            weights, hint = E.weights(r0, objective=reach, seconds=left / 2, start=start, grid=(0.01, 1.0, 100.0))
-            gram, gram_hint = E.gramian_candidates(r0, start=start, seconds=left / 2, objective=reach)
+            weights, hint = E.weights(r0, objective=reach, start=start, grid=(0.01, 1.0, 100.0))
+            gram, gram_hint = E.gramian_candidates(r0, start=start, objective=reach)
             if gram is not None and (hint is None or reach(gram_hint, gram) < reach(hint, float_lyapunov(E.A, weights))):
                 weights, hint = gram, gram_hint
             best_reach = min(reach(st[2], st[1].P) for st in stages)
@@ -1701,5 +1686,5 @@ def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float, seconds: float, t0: float) 
                 "t1_bound": t1, "decay_rate": bd.kappa_eff, "kappa": bd.kappa, "b": bd.b,
                 "ultimate_box": box, "stages": evidence_stages,
                 "eta_groups": {k: round(v, 6) for k, v in _group_bounds(c1, Q.P, center, names).items()},
-                "annulus": f"{{{c1} <= V <= {c2}}}", "boxes": 0, "time_s": round(time.perf_counter() - t0, 2)}
+                "annulus": f"{{{c1} <= V <= {c2}}}", "boxes": 0}
     return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), bd.kappa_eff, 0, evidence)

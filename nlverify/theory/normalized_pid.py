@@ -21,17 +21,18 @@ lower bounds elsewhere) applies to g: g > 0 on {V ≤ c} \\ {0} gives −V' > 0 
 from __future__ import annotations
 
 import math
-import time
 from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
+from nlverify.budget import Budget
+from nlverify.interval.boxes import Region
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
 from nlverify.spec.el_controllers import build_controller
 from nlverify.spec.printer import format_expr
-from nlverify.theory.energy import Region, Step
+from nlverify.theory.energy import Step
 from nlverify.theory.energy_regions import (RegionalProof, Refused, jacobian_at_zero, level_inside, quadratic_v,
                                             size_guard, whiten)
 
@@ -51,10 +52,11 @@ def _norm_bound(M: sp.Matrix) -> sp.Rational:
     raise Refused("could not bound the norm of eps*Ki exactly")
 
 
-def prove_normalized_pid(model: Model, region: Region, max_boxes: int = 20000, seconds: float = 20.0) -> RegionalProof:
+def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> RegionalProof:
+    """LAS on ``region`` through the smooth lower bound g of −V' (see above), within ``budget``
+    (shared by the κ values tried)."""
     from nlverify.certify.smooth import _Prover
 
-    t0 = time.perf_counter()
     steps: list[Step] = []
     control, plant = model.controller.structure, model.plant
     el = plant.structure
@@ -109,10 +111,10 @@ def prove_normalized_pid(model: Model, region: Region, max_boxes: int = 20000, s
         for factor in (1, 0.25, 0.0625, 4):
             kappa = sp.Rational(Fraction(guess * factor).limit_denominator(10**9)) or sp.Rational(1, 10**9)
             g = -2 * (u.T * wh.P * wh.F0)[0] - k * (kappa * y2 + w2 * y2 / kappa)
-            prover = _Prover(wh.u, wh.P, wh.V, g, max_boxes, seconds)
+            prover = _Prover(wh.u, wh.P, wh.V, g, budget)
             ok, why = prover.prove(c)
             tried.append(f"kappa = {float(kappa):.3g}: {why}")
-            if ok:
+            if ok or prover.exhausted:
                 break
     except Refused as exc:
         steps.append(Step("interval proof set-up", None, str(exc)))
@@ -122,7 +124,7 @@ def prove_normalized_pid(model: Model, region: Region, max_boxes: int = 20000, s
     names = [str(s) for s in e]
     evidence = {"P": [[str(v) for v in row] for row in Q.P.tolist()], "V": format_expr(Q.V), "level": str(c),
                 "region": region.describe(names), "remainder_bound": f"|R| <= {k} |y~|^2",
-                "kappa": str(kappa), "boxes": prover.boxes, "time_s": round(time.perf_counter() - t0, 2),
+                "kappa": str(kappa), "boxes": prover.boxes,
                 "coordinates": "e = X - X0 over the loop's states (q, q', v), X0 = (q_d, 0, u*)"}
     steps.append(Step("sublevel set inside the region", True, f"{{V <= {c}}} ⊆ {region.describe(names)} (exact)"))
     steps.append(Step("-V' >= g > 0 on the sublevel set", True if ok else None, why))
