@@ -72,6 +72,9 @@ def check(
     junit: Annotated[Optional[Path], typer.Option("--junit", help="Also write JUnit XML to this file.")] = None,
     report_dir: Annotated[Optional[Path], typer.Option(
         "--report", help="Also write the HTML/Markdown design reports to this folder.")] = None,
+    timeout: Annotated[Optional[float], typer.Option(
+        "--timeout", min=0.001, help="Stop any one claim after this many seconds: it is then inconclusive "
+        "('stopped by --timeout'). Default: no timeout; verdicts never depend on the clock otherwise.")] = None,
 ) -> None:
     """Check every claim of the given specs.
 
@@ -82,6 +85,8 @@ def check(
       nlverify check specs/ --format json --junit nlverify.xml
 
       nlverify check specs/ --report reports/
+
+      nlverify check specs/ --timeout 600
     """
     files = _spec_files(paths)  # usage errors first, before the engines are imported
     from nlverify.pipeline import verify_files
@@ -89,7 +94,7 @@ def check(
     from nlverify.report.junit import render_junit
     from nlverify.report.terminal import render_table, safe_text
 
-    report = verify_files(files, document=report_dir is not None)
+    report = verify_files(files, document=report_dir is not None, timeout=timeout)
     for design in report.designs:
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {safe_text(design.spec_error)}", err=True)
@@ -121,6 +126,8 @@ def _write_reports(report, out_dir: Path, paths: list[Path], command: str, flag:
 def report(
     paths: Annotated[list[Path], typer.Argument(help="Spec files, or folders of *.toml specs.")],
     out_dir: Annotated[Path, typer.Option("--output", "-o", help="Folder for the reports.")] = Path("reports"),
+    timeout: Annotated[Optional[float], typer.Option(
+        "--timeout", min=0.001, help="Stop any one claim after this many seconds (it is then inconclusive).")] = None,
 ) -> None:
     """Check the given specs and write one HTML and one Markdown design report per spec.
 
@@ -134,7 +141,7 @@ def report(
     """
     from nlverify.pipeline import verify_files
 
-    result = verify_files(_spec_files(paths), document=True)
+    result = verify_files(_spec_files(paths), document=True, timeout=timeout)
     for design in result.designs:
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {design.spec_error}", err=True)

@@ -6,9 +6,11 @@ where an unexpected exception in an engine becomes an ``error`` result instead o
 
 from __future__ import annotations
 
+import signal
 import time
 import traceback
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from nlverify import __version__
@@ -17,7 +19,40 @@ from nlverify.errors import SpecError
 from nlverify.report.model import ClaimResult, DesignResult, Report, Status
 from nlverify.spec.loader import Spec, load_spec
 
-__all__ = ["status_of", "check_claim", "verify_spec", "verify_file", "verify_files", "collect_spec_files"]
+__all__ = ["status_of", "check_claim", "verify_spec", "verify_file", "verify_files", "collect_spec_files",
+           "ClaimTimeout"]
+
+
+class ClaimTimeout(BaseException):
+    """Raised inside an engine when ``--timeout`` expires.
+
+    A BaseException, like KeyboardInterrupt, so that no engine's ``except Exception`` can catch it
+    and turn it into some other verdict: the claim becomes ``inconclusive``, nothing else.
+    """
+
+
+@contextmanager
+def _outer_guard(seconds: float | None) -> Iterator[None]:
+    """Stop the claim after ``seconds`` of wall-clock time (None: never).
+
+    The only clock that may touch a claim, and only from outside: budgets inside the engines count
+    work, so the verdict of a claim that finishes does not depend on the machine's load; a claim
+    stopped here is reported as inconclusive "stopped by --timeout", never as another verdict.
+    """
+    if seconds is None:
+        yield
+        return
+
+    def alarm(signum, frame):
+        raise ClaimTimeout
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def _verdict(holds: object) -> bool | None:
@@ -51,12 +86,17 @@ def status_of(claim: Claim, finding: Finding, expect_type: type) -> tuple[Status
     return Status.FAIL, f"{finding.summary}; {expected}"
 
 
-def check_claim(spec: Spec, claim: Claim) -> ClaimResult:
+def check_claim(spec: Spec, claim: Claim, *, timeout: float | None = None) -> ClaimResult:
+    """Run one claim's engine and map its finding to a result (``timeout``: see ``_outer_guard``)."""
     kind = lookup(claim.kind)
     assert kind is not None  # the loader refused unknown kinds
     start = time.perf_counter()
+    from flint import ctx
+
+    precision = ctx.prec
     try:
-        finding = kind.check(spec.model, claim)
+        with _outer_guard(timeout):
+            finding = kind.check(spec.model, claim)
         status, summary = status_of(claim, finding, kind.expect)
         evidence = dict(finding.evidence)
         if finding.reason and finding.holds is None:
@@ -64,6 +104,12 @@ def check_claim(spec: Spec, claim: Claim) -> ClaimResult:
         artifacts = finding.artifacts
         if finding.inconsistency is not None:
             status, summary = Status.ERROR, f"inconsistency: {finding.inconsistency} (please report this with the spec)"
+    except ClaimTimeout:
+        ctx.prec = precision  # the alarm may have cut an engine short inside a raised-precision block
+        status = Status.INCONCLUSIVE
+        summary = f"stopped by --timeout after {timeout:g} s, before the engine reached a verdict"
+        evidence = {"reason": "stopped by --timeout"}
+        artifacts = {}
     except Exception as exc:  # an engine bug must not take the other claims down
         status = Status.ERROR
         summary = f"internal error: {type(exc).__name__}: {exc} (please report this with the spec)"
@@ -73,7 +119,7 @@ def check_claim(spec: Spec, claim: Claim) -> ClaimResult:
                        evidence=evidence, seconds=time.perf_counter() - start, artifacts=artifacts)
 
 
-def verify_spec(spec: Spec, *, document: bool = False) -> DesignResult:
+def verify_spec(spec: Spec, *, document: bool = False, timeout: float | None = None) -> DesignResult:
     """Check every claim; with ``document``, also prepare what a design report shows of the model."""
     model = spec.model
     prepared = None
@@ -84,7 +130,7 @@ def verify_spec(spec: Spec, *, document: bool = False) -> DesignResult:
             prepared = describe_model(model)
         except Exception:  # the report then lacks its equations; the verdicts must not suffer
             prepared = None
-    claims = tuple(check_claim(spec, claim) for claim in spec.claims)
+    claims = tuple(check_claim(spec, claim, timeout=timeout) for claim in spec.claims)
     if any("ensemble" in c.artifacts for c in claims):
         # simulated runs must not contradict a certificate another claim proved (else: error)
         from nlverify.simulate.crosscheck import cross_check
@@ -96,7 +142,8 @@ def verify_spec(spec: Spec, *, document: bool = False) -> DesignResult:
     )
 
 
-def verify_file(path: Path, display: str | None = None, *, document: bool = False) -> DesignResult:
+def verify_file(path: Path, display: str | None = None, *, document: bool = False,
+                timeout: float | None = None) -> DesignResult:
     """Check one spec file; a spec error becomes a result with ``spec_error`` set."""
     display = display or str(path)
     try:
@@ -110,7 +157,7 @@ def verify_file(path: Path, display: str | None = None, *, document: bool = Fals
         return DesignResult(name=path.stem, file=display, title=path.stem,
                             spec_error=f"{display}: internal error while reading the spec: "
                                        f"{type(exc).__name__}: {exc} (please report this with the spec)")
-    return verify_spec(spec, document=document)
+    return verify_spec(spec, document=document, timeout=timeout)
 
 
 def collect_spec_files(paths: Iterable[Path]) -> list[Path]:
@@ -124,5 +171,7 @@ def collect_spec_files(paths: Iterable[Path]) -> list[Path]:
     return files
 
 
-def verify_files(paths: Iterable[Path], *, document: bool = False) -> Report:
-    return Report(version=__version__, designs=tuple(verify_file(p, document=document) for p in paths))
+def verify_files(paths: Iterable[Path], *, document: bool = False, timeout: float | None = None) -> Report:
+    """Check every spec; ``timeout`` stops any one claim after that many seconds (inconclusive)."""
+    return Report(version=__version__,
+                  designs=tuple(verify_file(p, document=document, timeout=timeout) for p in paths))
