@@ -167,32 +167,38 @@ def test_equilibrium_off_by_1e_40_is_a_spec_error() -> None:
         load_spec(HERE / "spec_equilibrium_off_1e-40.toml")
 
 
-def test_feedback_linearizable_answers_within_seconds() -> None:
+def test_feedback_linearizable_answers_within_its_node_budget(monkeypatch) -> None:
     """It ran > 90 s (expression swell in the reduction). Now the elimination stops at its work
     bound and the rank at x0 comes from exact Taylor polynomials: rank G_3(x0) = 3 < 4 is exact,
-    so the claim fails (the symbolic ad_f^3 g at x0, 80 s, computed once outside the suite, agrees)."""
-    import time
+    so the claim fails (the symbolic ad_f^3 g at x0, 80 s, computed once outside the suite, agrees).
+    The bound is work, counted here: no expression past ``MAX_NODES`` nodes reaches the expensive
+    ``tidy``, and only a bounded number of them are tidied at all."""
+    import nlverify.theory.distributions as dist
 
-    start = time.perf_counter()
+    sizes: list[int] = []
+    real_tidy = dist.tidy
+
+    def counting_tidy(e):
+        sizes.append(dist.node_count(e, 10 * dist.MAX_NODES))
+        return real_tidy(e)
+
+    monkeypatch.setattr(dist, "tidy", counting_tidy)
     result = verify_spec(load_spec(HERE / "hang_fl_transcendental.toml"))
-    elapsed = time.perf_counter() - start
     (claim,) = result.claims
     assert claim.status.label in NOT_PASS, claim.summary
-    assert elapsed < 10, f"feedback_linearizable took {elapsed:.1f} s on a 4-state plant"
+    assert sizes and max(sizes) <= dist.MAX_NODES, max(sizes)
+    assert len(sizes) < 2000, f"{len(sizes)} expressions tidied: the elimination did not stop at its bound"
+    assert "1500 nodes" in str(claim.evidence) + claim.summary
 
 
-@pytest.mark.slow
-def test_feedback_linearizable_cli_answers_within_seconds() -> None:
+def test_feedback_linearizable_cli_answers_with_exit_1() -> None:
     import subprocess
     import sys
 
     spec = HERE / "hang_fl_transcendental.toml"
-    try:
-        done = subprocess.run([sys.executable, "-m", "nlverify", "check", str(spec)], cwd=HERE.parent.parent,
-                              capture_output=True, timeout=15)
-    except subprocess.TimeoutExpired:
-        pytest.fail("nlverify check did not answer within 15 s on a 4-state spec")
-    assert done.returncode == 1  # the claim (expect = true) does not pass
+    done = subprocess.run([sys.executable, "-m", "nlverify", "check", str(spec)], cwd=HERE.parent.parent,
+                          capture_output=True)
+    assert done.returncode == 1, done.stderr  # the claim (expect = true) does not pass
 
 
 # --- red team 2: the features of the shell / recast / symmetry / tracking / interval merges

@@ -133,7 +133,8 @@ def test_pelican_pi2d_region_is_proven_within_the_default_budget(shipped):
     claim, finding = shipped
     assert finding.holds is True, finding.reason
     assert "Proposition 7" in finding.summary
-    assert finding.evidence["time_s"] < 20
+    # within the default work budget, by the quadratic-part bound alone: no box was subdivided
+    assert finding.evidence["boxes"] == 0 and "quadratic part" in finding.evidence["method"]
 
 
 def test_stored_region_satisfies_the_inequalities_on_the_hand_loop(shipped):

@@ -104,17 +104,14 @@ def test_junit_and_table_survive_control_characters():
 HUGE = sp.sin(sp.exp(sp.exp(20)))  # sympy's own is_positive on this would compute 2e8 digits of pi
 
 
-def test_exact_decisions_abstain_on_huge_constants_quickly():
-    import time
-
-    start = time.perf_counter()
+def test_exact_decisions_abstain_on_huge_constants_without_evaluating_them(constant_bits):
     assert decide_zero(HUGE) is None and decide_zero(HUGE - 1) is None
     assert decide_positive(HUGE + 2) is None
     assert exact_rank(sp.Matrix([[HUGE, 1], [1, 1]])) is None
     from nlverify.theory.exact import routh_hurwitz
 
     assert routh_hurwitz(sp.Matrix([[-HUGE - 2]]))[0] is None
-    assert time.perf_counter() - start < 5
+    assert constant_bits["bits"] < 10_000  # sin(exp(exp(20))) itself would need ~7e8 bits of pi
 
 
 def test_huge_numbers_in_a_spec_are_refused_or_undecided(tmp_path):
@@ -135,9 +132,7 @@ def test_huge_numbers_in_a_spec_are_refused_or_undecided(tmp_path):
         load_spec(spec)
 
 
-def test_a_huge_matrix_entry_makes_lti_claims_inconclusive_not_slow(tmp_path):
-    import time
-
+def test_a_huge_matrix_entry_makes_lti_claims_inconclusive_not_slow(tmp_path, constant_bits):
     from nlverify.pipeline import verify_file
 
     spec = tmp_path / "big.toml"
@@ -146,8 +141,7 @@ def test_a_huge_matrix_entry_makes_lti_claims_inconclusive_not_slow(tmp_path):
                     '[[claims]]\nid = "h"\nkind = "hurwitz"\nmatrix = "A-BK"\n'
                     '[[claims]]\nid = "s"\nkind = "stabilizable"\n'
                     '[[claims]]\nid = "c"\nkind = "hurwitz"\nmatrix = "closed_loop"\n')
-    start = time.perf_counter()
     result = verify_file(spec)
-    assert time.perf_counter() - start < 10
+    assert constant_bits["bits"] < 10_000  # exp(1000) is never evaluated to its full size
     assert result.spec_error is None, result.spec_error
     assert [c.status for c in result.claims] == [Status.INCONCLUSIVE] * 3
