@@ -38,6 +38,7 @@ from nlverify.interval.boxes import Region
 from nlverify.interval.cover import Settle, cover
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model, as_sympy
+from nlverify.proof import Step
 from nlverify.spec.el_controllers import ELControl
 from nlverify.spec.printer import format_expr
 from nlverify.theory.balls import ArbEvaluator, Unsupported
@@ -51,18 +52,6 @@ __all__ = ["ENERGY_KINDS", "STRICT_KINDS", "Template", "Step", "Region", "energy
 ENERGY_KINDS = ("pd_gravity", "dirty_derivative")
 STRICT_KINDS = ("pid", "pid_saturated")
 EPS = sp.Symbol("epsilon", positive=True)
-
-
-@dataclass(frozen=True)
-class Step:
-    """One link of the argument: what was checked, whether it holds (None: undecided), how."""
-
-    name: str
-    holds: bool | None
-    detail: str
-
-    def as_evidence(self) -> dict:
-        return {"holds": self.holds, "detail": self.detail}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,86 @@
+"""Typed results handed from one stage to the next: the steps of an argument, and what it proved.
+
+Engines return a ``Proof``; a proof that establishes a Lyapunov function carries it as a
+``Certificate`` (V as an expression over the closed loop's own states, its level as an exact
+number), so later stages — the simulation cross-check, the report — receive the object itself
+and never re-read it from printed evidence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+import sympy as sp
+
+__all__ = ["Step", "Proof", "Certificate", "Decrease"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One link of an argument: what was checked, whether it holds (None: undecided), how."""
+
+    name: str
+    holds: bool | None
+    detail: str
+
+    def as_evidence(self) -> dict:
+        return {"holds": self.holds, "detail": self.detail}
+
+
+class Decrease(Enum):
+    """Where a certificate's V is proven not to increase along solutions; the value explains it."""
+
+    GLOBAL = "V does not increase along any solution"
+    SUBLEVEL = "V does not increase along solutions that start in {V <= level}, which never leave it"
+    INVARIANT = "solutions that start in {V <= level} never leave it (V may rise inside a smaller set)"
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A proven Lyapunov function of one closed loop.
+
+    ``V`` is an expression over ``states`` (the loop's own states, parameters substituted by
+    their exact values), whatever coordinates the proof itself ran in. ``level`` is exact: the
+    proven set is {V <= level} (None for a global certificate). ``claim`` names the claim that
+    proved it, ``method`` how.
+    """
+
+    V: sp.Expr
+    states: tuple[sp.Symbol, ...]
+    decrease: Decrease
+    level: sp.Rational | None = None
+    method: str = ""
+    claim: str = ""
+
+    def __post_init__(self) -> None:
+        if (self.level is None) != (self.decrease is Decrease.GLOBAL):
+            raise ValueError("a global certificate has no level; a sublevel or invariant one needs one")
+        extra = self.V.free_symbols - set(self.states)
+        if extra:
+            raise ValueError(f"V depends on {sorted(map(str, extra))}, which are not states of the loop")
+
+
+@dataclass(frozen=True)
+class Proof:
+    """What an engine established: the verdict (None: undecided), the steps, evidence, certificates."""
+
+    holds: bool | None
+    steps: tuple[Step, ...] = ()
+    evidence: Mapping[str, Any] = field(default_factory=dict)
+    certificates: tuple[Certificate, ...] = ()
+
+    @property
+    def failed(self) -> tuple[Step, ...]:
+        """The steps that did not hold (False or undecided), in order."""
+        return tuple(s for s in self.steps if s.holds is not True)
+
+    @property
+    def reason(self) -> str:
+        """Why the proof is not complete, from its failed steps ("" when it is)."""
+        return "; ".join(f"{s.name}: {s.detail}" for s in self.failed)
+
+    def steps_evidence(self) -> dict:
+        return {s.name: s.as_evidence() for s in self.steps}
