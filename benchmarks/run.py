@@ -22,6 +22,7 @@ SUITE = [
     ("sum-of-squares certificates", ["bench_sos.py", "--budget", "30"]),
     ("sum-of-squares, sin/cos recast", ["bench_sos_trig.py", "--budget", "30"]),
     ("tracking error dynamics", ["bench_tracking.py"]),
+    ("start-up of a trivial check", ["bench_startup.py"]),
 ]
 
 
