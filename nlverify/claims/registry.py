@@ -4,6 +4,10 @@ A claim kind is a name (``feedback_linearizable``), a reader for its options, an
 returns a ``Finding``. Kinds register themselves from their modules in ``nlverify.claims``; the
 pipeline looks them up here and maps a finding plus the claim's ``expect`` to a status.
 
+The table ``HOMES`` below says which module registers which kinds, so a lookup imports only the
+module of the kind asked for: a spec pays for the engines of its own claims (cvxpy for an SOS
+search, scipy.integrate for a simulation), not for every engine nlverify has.
+
 ``Finding.holds`` answers the question the kind asks (is the plant feedback linearizable?):
 True and False only when proven, None when undecided (the ``reason`` says why). For kinds whose
 ``expect`` is a value rather than a yes/no (``relative_degree`` with ``expect = 2``), the check
@@ -19,7 +23,7 @@ from typing import Any
 from nlverify.model.system import Model
 from nlverify.spec.reader import TableReader
 
-__all__ = ["Claim", "ClaimKind", "Finding", "register", "lookup", "kinds"]
+__all__ = ["Claim", "ClaimKind", "Finding", "HOMES", "register", "lookup", "names", "kinds"]
 
 
 @dataclass(frozen=True)
@@ -76,11 +80,27 @@ class ClaimKind:
     needs_closed_loop: bool = False
 
 
+#: The module of ``nlverify.claims`` that registers each kind (a new kind is added here too).
+HOMES: Mapping[str, tuple[str, ...]] = {
+    "energy": ("energy_lyapunov",),
+    "euler_lagrange": ("el_structure", "el_bounds", "gain_conditions", "passive", "free_el_stability"),
+    "feedback": ("feedback_linearizable", "relative_degree", "input_output_linearizable"),
+    "linearized_lyapunov": ("linearized_lyapunov",),
+    "lti": ("stabilizable", "detectable", "controllable", "observable", "hurwitz", "separation_principle"),
+    "lyapunov": ("lyapunov",),
+    "simulation": ("simulation",),
+    "stability": ("local_exponential_stability",),
+    "tracking": ("tracking_error",),
+}
+_HOME_OF = {name: module for module, names in HOMES.items() for name in names}
+
 _KINDS: dict[str, ClaimKind] = {}
 
 
 def register(kind: ClaimKind) -> ClaimKind:
-    """Add a claim kind; names are unique."""
+    """Add a claim kind; names are unique and listed in ``HOMES`` (else lookups cannot find them)."""
+    if kind.name not in _HOME_OF:
+        raise ValueError(f"claim kind {kind.name!r} is not listed in nlverify.claims.registry.HOMES")
     if kind.name in _KINDS:
         raise ValueError(f"claim kind {kind.name!r} registered twice")
     _KINDS[kind.name] = kind
@@ -88,29 +108,30 @@ def register(kind: ClaimKind) -> ClaimKind:
 
 
 def lookup(name: str) -> ClaimKind | None:
-    _load_all()
-    return _KINDS.get(name)
+    """The kind called ``name`` (importing its module on first use), or None if there is none."""
+    module = _HOME_OF.get(name)
+    if module is None:
+        return None
+    _load(module)
+    if name not in _KINDS:
+        raise LookupError(f"nlverify.claims.{module} did not register the claim kind {name!r} that HOMES lists")
+    return _KINDS[name]
+
+
+def names() -> list[str]:
+    """Every kind's name, sorted, without importing any engine."""
+    return sorted(_HOME_OF)
 
 
 def kinds() -> dict[str, ClaimKind]:
-    _load_all()
+    """Every kind, sorted by name; imports every claim module (and so every engine)."""
+    for module in HOMES:
+        _load(module)
     return dict(sorted(_KINDS.items()))
 
 
-_loaded = False
-
-
-def _load_all() -> None:
-    """Import every module of ``nlverify.claims`` once, so each registers its kinds."""
-    global _loaded
-    if _loaded:
-        return
-    _loaded = True
+def _load(module: str) -> None:
+    """Import ``nlverify.claims.<module>`` once, so it registers its kinds."""
     import importlib
-    import pkgutil
 
-    import nlverify.claims as package
-
-    for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda i: i.name):
-        if info.name != "registry":
-            importlib.import_module(f"nlverify.claims.{info.name}")
+    importlib.import_module(f"nlverify.claims.{module}")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from nlverify.claims.registry import Claim, lookup, kinds
+from nlverify.claims.registry import Claim, lookup, names
 from nlverify.errors import SpecError
 from nlverify.model.closed_loop import close_loop, lti_gain_controller
 from nlverify.model.system import Design, Model, symbol
@@ -176,8 +176,8 @@ def _read_claim(reader: TableReader, model: Model) -> Claim:
     if kind is None:
         import difflib
 
-        close = difflib.get_close_matches(kind_name, list(kinds()), n=1)
-        hint = f"Did you mean '{close[0]}'?" if close else f"Known kinds: {', '.join(kinds())}."
+        close = difflib.get_close_matches(kind_name, names(), n=1)
+        hint = f"Did you mean '{close[0]}'?" if close else f"Known kinds: {', '.join(names())}."
         raise reader.error(f"unknown claim kind '{kind_name}'", "kind", suggestion=hint)
     if kind.plants and model.plant.kind not in kind.plants:
         raise reader.error(f"claim kind '{kind_name}' applies to plant kinds {', '.join(kind.plants)}; "
