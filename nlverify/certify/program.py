@@ -15,9 +15,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
+
+if TYPE_CHECKING:
+    import scipy.sparse as sps
 
 __all__ = ["CONST", "AffinePoly", "GramBlock", "SOSConstraint", "SOSProgram", "SDPData", "assemble"]
 
@@ -100,6 +103,9 @@ def _keys(exps: np.ndarray, base: int) -> np.ndarray:
 
 def assemble(program: SOSProgram) -> SDPData:
     """Coefficient matching for every SOS constraint, as sparse matrices."""
+    # scipy.sparse only here: re-checking a stored certificate uses this module, never assembles
+    import scipy.sparse as sps
+
     n = program.n
     sizes = tuple(g.size for g in program.grams)
     offsets = tuple(int(x) for x in np.concatenate([[0], np.cumsum([s * s for s in sizes])[:-1]])) if sizes else ()

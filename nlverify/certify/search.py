@@ -20,7 +20,6 @@ from nlverify.certify.conditions import Setup, build_program
 from nlverify.certify.exact import is_psd, project_affine, round_rational
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.program import CONST, assemble
-from nlverify.certify.sdp import solve
 from nlverify.certify.symmetry import describe, merge_blocks
 from nlverify.certify.verify import Candidate, Verdict, verify_candidate
 
@@ -159,6 +158,8 @@ def _float_v(prog, lay, res) -> dict:
 def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="all") -> Found | None:
     """Solve, round, verify one program. ``stage`` "interior" tries only the interior point on the
     full bases, "rest" everything after it, "all" both (see the plan below)."""
+    from nlverify.certify.sdp import solve
+
     t0 = time.perf_counter()
     prog, lay = build_program(loop, setup, fixed_v=fixed_v, level=level)
     data = assemble(prog)

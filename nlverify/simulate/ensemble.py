@@ -13,8 +13,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sparse
-from scipy.integrate import solve_ivp
 
 from nlverify.simulate.rhs import VectorizedField
 
@@ -62,6 +60,11 @@ def integrate(field: VectorizedField, x0: np.ndarray, P: np.ndarray, equilibrium
 
     Samples are on the grid of [0, t_final]; those before ``t_start`` stay NaN.
     """
+    # imported here, not at the top: anything under nlverify.simulate (a report reading a trace)
+    # imports this module through the package, and scipy.integrate is only needed to integrate
+    import scipy.sparse as sparse
+    from scipy.integrate import solve_ivp
+
     x0 = np.asarray(x0, dtype=float)
     N, n = x0.shape
     method = choose_method(field, t_final, method)
