@@ -15,16 +15,19 @@ import html
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jinja2
 from markupsafe import Markup
 
 from nlverify.report.document import ModelDocument
-from nlverify.report.figures import Picture
 from nlverify.report.mathml import expr_mathml, math_element, matrix_mathml
 from nlverify.report.model import DesignResult, Report, Status
 from nlverify.report.view import (Code, Fields, Items, Math, MatrixNode, Node, Number,
                                   TableNode, Text, evidence_node, label_of, split_featured)
+
+if TYPE_CHECKING:  # figures imports matplotlib: only a report with pictures needs it
+    from nlverify.report.figures import Picture
 
 __all__ = ["Provenance", "render_design_html", "render_index_html", "node_html", "STATUS_MARK"]
 

@@ -13,13 +13,16 @@ import re
 from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from nlverify import __version__
-from nlverify.report.figures import Picture, failed_picture, simulation_pictures
 from nlverify.report.html import Provenance, render_design_html, render_index_html
 from nlverify.report.markdown import render_design_markdown, render_index_markdown
 from nlverify.report.model import DesignResult, Report
 from nlverify.simulate.traces import SimulationTrace
+
+if TYPE_CHECKING:
+    from nlverify.report.figures import Picture
 
 __all__ = ["provenance", "write_reports", "WrittenReports", "LIBRARIES"]
 
@@ -58,6 +61,9 @@ def _pictures(design: DesignResult) -> dict[str, tuple[Picture, ...]]:
     for claim in design.claims:
         trace = claim.artifacts.get("trace")
         if isinstance(trace, SimulationTrace):
+            # matplotlib (through figures) only for a report that has pictures to draw
+            from nlverify.report.figures import failed_picture, simulation_pictures
+
             try:
                 out[claim.id] = simulation_pictures(trace, salt=f"{design.name}-{claim.id}")
             except Exception as exc:  # a drawing bug must not cost the other reports
