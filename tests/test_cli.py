@@ -160,3 +160,45 @@ def test_control_characters_never_reach_the_terminal_or_break_the_xml(tmp_path):
     assert proc.returncode == 2
     assert "\x1b" not in proc.stdout + proc.stderr and "\\x1b" in proc.stderr
     ET.parse(junit)  # still well-formed
+
+
+TRIVIAL = """\
+[design]
+name = "t"
+[plant]
+kind = "lti"
+A = [[0, 1], [-2, -3]]
+B = [[0], [1]]
+[[claims]]
+id = "h"
+kind = "hurwitz"
+matrix = "A"
+"""
+
+HEAVY_ENGINES = ("cvxpy", "clarabel", "scipy.integrate", "matplotlib")
+
+# Runs the console entry point in-process, then prints its exit code and the heavy engines loaded.
+IMPORT_PROBE = f"""\
+import sys
+from nlverify.cli import run
+sys.argv = ["nlverify", *sys.argv[1:]]
+try:
+    run()
+except SystemExit as exc:
+    code = exc.code
+print("probe:", code, [m for m in {HEAVY_ENGINES!r} if m in sys.modules])
+"""
+
+
+@pytest.mark.parametrize("case", ["check", "check --report", "stored certificate"])
+def test_engines_are_imported_only_by_the_claims_that_need_them(tmp_path, case):
+    """A Hurwitz check (and its report, with no pictures) needs no solver, integrator or plotter;
+    re-checking a stored SOS certificate needs no solver. Counts imports, not seconds."""
+    spec = tmp_path / "t.toml"
+    spec.write_text(TRIVIAL, encoding="utf-8")
+    args = {"check": ["check", spec],
+            "check --report": ["check", spec, "--report", tmp_path / "reports"],
+            "stored certificate": ["check", ROOT / "specs" / "sostools-demo2.toml"]}[case]
+    proc = subprocess.run([sys.executable, "-c", IMPORT_PROBE, *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.stdout.splitlines()[-1] == "probe: 0 []", proc.stdout + proc.stderr
