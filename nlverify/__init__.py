@@ -12,7 +12,7 @@ from nlverify.report.model import Report, Status  # noqa: E402
 __all__ = ["__version__", "SpecError", "Report", "Status", "load_spec", "verify_spec", "verify_files"]
 
 
-def __getattr__(name):  # the pipeline imports every engine: load it on first use only
+def __getattr__(name):  # the pipeline imports sympy: load it on first use only
     if name == "load_spec":
         from nlverify.spec.loader import load_spec
 

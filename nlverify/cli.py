@@ -55,7 +55,7 @@ def _spec_files(paths: list[Path]) -> list[Path]:
     if missing:
         typer.echo(f"nlverify: no such file or folder: {missing[0]}", err=True)
         raise typer.Exit(int(ExitCode.SPEC_OR_USAGE_ERROR))
-    from nlverify.pipeline import collect_spec_files  # imports every engine: only when needed
+    from nlverify.pipeline import collect_spec_files  # imports sympy: only when needed
 
     files = collect_spec_files(paths)
     if not files:
@@ -85,8 +85,6 @@ def check(
     """
     files = _spec_files(paths)  # usage errors first, before the engines are imported
     from nlverify.pipeline import verify_files
-    from nlverify.report.json_report import render_json
-    from nlverify.report.junit import render_junit
     from nlverify.report.terminal import render_table, safe_text
 
     report = verify_files(files, document=report_dir is not None)
@@ -94,10 +92,14 @@ def check(
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {safe_text(design.spec_error)}", err=True)
     if output_format is OutputFormat.json:
+        from nlverify.report.json_report import render_json
+
         typer.echo(render_json(report))
     else:
         typer.echo(render_table(report))
     if junit is not None:
+        from nlverify.report.junit import render_junit
+
         try:
             junit.parent.mkdir(parents=True, exist_ok=True)
             junit.write_text(render_junit(report), encoding="utf-8")
