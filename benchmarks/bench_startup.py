@@ -4,13 +4,16 @@ A one-claim LTI spec (is A Hurwitz?) does almost no work, so its wall-clock time
 the interpreter, the imports and the CLI. sympy and python-flint are what every check needs, so
 ``python -c "import sympy, flint"`` is the floor; the target is a ratio of at most 1.5.
 Each command runs in a fresh process, the two interleaved; the best of --repeat runs is kept (the
-least disturbed by other jobs on the machine).
+least disturbed by other jobs on the machine). Both run with their bytecode cached, as after an
+install (a warm-up run fills a temporary PYTHONPYCACHEPREFIX): an editable checkout under
+PYTHONDONTWRITEBYTECODE would otherwise recompile nlverify's sources on every run, and sympy's not.
 Run: python benchmarks/bench_startup.py [--repeat 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -41,9 +44,9 @@ def nlverify_command() -> list[str]:
     return [found] if found else [sys.executable, "-c", "from nlverify.cli import run; run()"]
 
 
-def run_once(argv: list[str], cwd: Path) -> float:
+def run_once(argv: list[str], cwd: Path, env: dict[str, str]) -> float:
     start = time.perf_counter()
-    done = subprocess.run(argv, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    done = subprocess.run(argv, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     seconds = time.perf_counter() - start
     if done.returncode != 0:
         sys.exit(f"{' '.join(argv)} exited {done.returncode}: {done.stderr.strip()}")
@@ -60,9 +63,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / "t.toml").write_text(SPEC, encoding="utf-8")
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = str(folder / "pycache")
+        for argv in (floor_argv, check_argv):  # warm-up: writes the bytecode
+            run_once(argv, folder, env)
         for _ in range(args.repeat):  # interleaved, so a burst of load on the machine hits both
-            floor = min(floor, run_once(floor_argv, folder))
-            check = min(check, run_once(check_argv, folder))
+            floor = min(floor, run_once(floor_argv, folder, env))
+            check = min(check, run_once(check_argv, folder, env))
     rows = [("python -c \"import sympy, flint\"", floor), ("nlverify check t.toml", check)]
     print(f"{'command':<34} {'best of ' + str(args.repeat):>10}")
     for label, seconds in rows:
