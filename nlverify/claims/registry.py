@@ -16,6 +16,7 @@ receives that value and ``holds`` says whether the claimed value is right.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -92,7 +93,7 @@ HOMES: Mapping[str, tuple[str, ...]] = {
     "stability": ("local_exponential_stability",),
     "tracking": ("tracking_error",),
 }
-_HOME_OF = {name: module for module, names in HOMES.items() for name in names}
+_HOME_OF = {name: module for module, listed in HOMES.items() for name in listed}
 
 _KINDS: dict[str, ClaimKind] = {}
 
@@ -132,6 +133,4 @@ def kinds() -> dict[str, ClaimKind]:
 
 def _load(module: str) -> None:
     """Import ``nlverify.claims.<module>`` once, so it registers its kinds."""
-    import importlib
-
     importlib.import_module(f"nlverify.claims.{module}")
