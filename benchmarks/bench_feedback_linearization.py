@@ -28,8 +28,8 @@ from sympy.core.cache import clear_cache
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from nlverify.model.system import symbol  # noqa: E402
-from nlverify.theory.lie import _lie_derivative  # noqa: E402
-from nlverify.theory.feedback_linearization import (  # noqa: E402
+from nlverify.theory.feedback_linearization.lie import _lie_derivative  # noqa: E402
+from nlverify.theory.feedback_linearization.conditions import (  # noqa: E402
     AffineSystem,
     feedback_linearization,
     io_linearization,

@@ -51,7 +51,7 @@ def _loop_exprs(model):
     """-V' expanded (what the tree-walking version evaluated) and as the product -2 e'P F(e)."""
     import sympy as sp
 
-    from nlverify.certify import smooth
+    from nlverify.theory.regions import smooth_las as smooth
 
     states, _, F = smooth._loop(model)
     out = smooth._setup(model)
@@ -67,10 +67,10 @@ def measure(quick: bool) -> dict:
     from flint import arb
 
     from nlverify.certify.conditions import Region
-    from nlverify.certify.smooth import prove_smooth_las
+    from nlverify.theory.regions.smooth_las import prove_smooth_las
     from nlverify.spec.loader import load_spec
-    from nlverify.theory import balls
-    from nlverify.theory.bounds import el_bounds
+    from nlverify.interval import balls
+    from nlverify.theory.euler_lagrange.bounds import el_bounds
 
     res: dict = {}
     tmp = Path(tempfile.mkdtemp())

@@ -10,8 +10,8 @@ import time
 
 import sympy as sp
 
-from nlverify.theory.exact import routh_hurwitz
-from nlverify.theory.lti import kalman_controllable, pbh_stabilizable, separation
+from nlverify.exact.decide import routh_hurwitz
+from nlverify.theory.lti.decisions import kalman_controllable, pbh_stabilizable, separation
 
 
 def chain(masses: int):

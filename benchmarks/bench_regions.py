@@ -1,5 +1,5 @@
 """Regional certificates of the output-feedback loops (pd_observer, pi2d): CPU seconds per phase of
-``theory.energy_regions.prove_regional`` and of the whole proof (not part of the tests).
+``theory.regions.energy_regions.prove_regional`` and of the whole proof (not part of the tests).
 
 Run:  PYTHONPATH=. python benchmarks/bench_regions.py [--before OLD_TREE]
 
@@ -32,8 +32,8 @@ def whole(name: str, kind: str, size) -> dict:
     import inspect
 
     from nlverify.spec.loader import load_spec
-    from nlverify.theory import energy_regions as R
-    from nlverify.theory.energy import Region
+    from nlverify.theory.regions import energy_regions as R
+    from nlverify.theory.energy.templates import Region
 
     spec = load_spec(ROOT / "specs" / f"{name}.toml")
     t = time.process_time()
@@ -53,8 +53,8 @@ def phases(name: str, kind: str, size) -> dict:
     import sympy as sp
 
     from nlverify.spec.loader import load_spec
-    from nlverify.theory import energy_regions as R
-    from nlverify.theory.energy import Region
+    from nlverify.theory.regions import energy_regions as R
+    from nlverify.theory.energy.templates import Region
 
     out: dict = {}
     spec = load_spec(ROOT / "specs" / f"{name}.toml")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from nlverify.pipeline import check_claim
 from nlverify.spec.loader import load_spec
-from nlverify.theory.tracking import decay_rate, error_dynamics, error_symbols
+from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 HERE = Path(__file__).resolve().parent
 CLAIM = '\n[[claims]]\nid = "track"\nkind = "tracking_error"\n'

@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 
 from nlverify.budget import Budget
 from nlverify.spec.loader import load_spec
-from nlverify.theory import energy_regions as R
+from nlverify.theory.regions import energy_regions as R
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,7 +7,7 @@ import sys
 import time
 
 from nlverify.spec.loader import load_spec
-from nlverify.theory.bounds import el_bounds
+from nlverify.theory.euler_lagrange.bounds import el_bounds
 
 
 def main(paths):

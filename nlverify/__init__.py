@@ -7,7 +7,7 @@ Public API: ``load_spec`` (spec → model and claims), ``verify_spec`` / ``verif
 __version__ = "0.1.0"
 
 from nlverify.errors import SpecError  # noqa: E402
-from nlverify.report.model import Report, Status  # noqa: E402
+from nlverify.results import Report, Status  # noqa: E402
 
 __all__ = ["__version__", "SpecError", "Report", "Status", "load_spec", "verify_spec", "verify_files"]
 

@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 import typer
 
 from nlverify import __version__
-from nlverify.report.model import ExitCode
+from nlverify.results import ExitCode
 
 app = typer.Typer(
     name="nlverify",

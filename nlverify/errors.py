@@ -1,6 +1,6 @@
 """The one exception users see: a spec (or usage) problem, located and explained.
 
-Verdicts are data (see ``nlverify.report.model``); only input that cannot be processed raises,
+Verdicts are data (see ``nlverify.results``); only input that cannot be processed raises,
 and it raises ``SpecError`` so the CLI can print one clear line and exit 2.
 """
 

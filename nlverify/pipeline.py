@@ -16,7 +16,7 @@ from pathlib import Path
 from nlverify import __version__
 from nlverify.claims.registry import Claim, Finding, lookup
 from nlverify.errors import SpecError
-from nlverify.report.model import ClaimResult, DesignResult, Report, Status
+from nlverify.results import ClaimResult, DesignResult, Report, Status
 from nlverify.spec.loader import Spec, load_spec
 
 __all__ = ["status_of", "check_claim", "verify_spec", "verify_file", "verify_files", "collect_spec_files",

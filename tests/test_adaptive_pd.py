@@ -1,4 +1,4 @@
-"""Tomei's adaptive PD as an energy_lyapunov certificate (theory/adaptive_pd.py): the certificate
+"""Tomei's adaptive PD as an energy_lyapunov certificate (theory/energy/adaptive_pd.py): the certificate
 against a hand-coded Pelican loop, and the cases that must not pass."""
 
 from __future__ import annotations

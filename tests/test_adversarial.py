@@ -173,7 +173,7 @@ def test_feedback_linearizable_answers_within_its_node_budget(monkeypatch) -> No
     so the claim fails (the symbolic ad_f^3 g at x0, 80 s, computed once outside the suite, agrees).
     The bound is work, counted here: no expression past ``MAX_NODES`` nodes reaches the expensive
     ``tidy``, and only a bounded number of them are tidied at all."""
-    import nlverify.theory.distributions as dist
+    import nlverify.theory.feedback_linearization.distributions as dist
 
     sizes: list[int] = []
     real_tidy = dist.tidy
@@ -286,7 +286,7 @@ def test_taylor_evaluator_never_drops_a_variable_exponent() -> None:
     import sympy as sp
     from flint import arb
 
-    from nlverify.theory.balls import TaylorArbEvaluator, Unsupported
+    from nlverify.interval.balls import TaylorArbEvaluator, Unsupported
 
     x = sp.Symbol("x", real=True)
     with pytest.raises(Unsupported):
@@ -304,7 +304,7 @@ def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
     import numpy as np
     import sympy as sp
 
-    from nlverify.theory import gain_conditions as gc
+    from nlverify.theory.gains import conditions as gc
 
     lam = sp.Integer(1) + sp.Rational(1, 2 * 10**12)
     M = sp.Matrix([[lam]])
@@ -386,7 +386,7 @@ def test_epsilon_star_upper_bound_is_scale_invariant() -> None:
     so for s = 1e-13 the 'upper bound' was 7 times too small (a refutation of a true condition)."""
     import numpy as np
 
-    from nlverify.theory import global_pid as G
+    from nlverify.theory.energy import global_pid as G
 
     c = {"d_m": 1.0, "d_M": 1.0, "k_c": 0.0, "k_g": 10.0, "lam_K": 8.0, "norm2_K": 64.0}
     shape = G.shape_of("pid_normalized", 1)
@@ -437,8 +437,8 @@ def test_sampled_constants_are_on_the_optimistic_side(monkeypatch) -> None:
     bounded on the refuting side."""
     import sympy as sp
 
-    from nlverify.theory import global_pid as G
-    from nlverify.theory.bounds import Bound
+    from nlverify.theory.energy import global_pid as G
+    from nlverify.theory.euler_lagrange.bounds import Bound
 
     spec = load_spec(HERE / "gpid_spring_eps_3_3.toml")
     bounds = {b: Bound(b, "upper", 1.0, 1.0, "test") for b in G.BOUND_NAMES}
@@ -457,8 +457,8 @@ def test_tomei_refutation_uses_optimistic_eigenvalues(monkeypatch) -> None:
     gamma* but below the one of the looser sound d_M = 1.001 (12.4241), was refuted."""
     import sympy as sp
 
-    from nlverify.theory import gain_conditions as gc
-    from nlverify.theory.bounds import Bound
+    from nlverify.theory.gains import conditions as gc
+    from nlverify.theory.euler_lagrange.bounds import Bound
 
     real = gc._min_eig
     monkeypatch.setattr(gc, "_min_eig", lambda M: real(M) * (1 - 1e-4))

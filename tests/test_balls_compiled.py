@@ -1,4 +1,4 @@
-"""The compiled ball evaluator (nlverify.theory.balls): every result must enclose the exact value.
+"""The compiled ball evaluator (nlverify.interval.balls): every result must enclose the exact value.
 
 Truth is independent of the code under test: sympy's exact value at rational points (evaluated to
 60 digits by mpmath), and for boxes the exact value at rational sample points inside the box.
@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 from flint import arb, ctx
 
-from nlverify.theory.balls import (ArbEvaluator, MatrixArbEvaluator, Program, TaylorArbEvaluator, Unsupported,
+from nlverify.interval.balls import (ArbEvaluator, MatrixArbEvaluator, Program, TaylorArbEvaluator, Unsupported,
                                     int_power)
 
 x, y, z = sp.symbols("x y z")
@@ -307,7 +307,7 @@ def test_pelican_with_negative_damping_never_passes(tmp_path):
 def test_four_state_ball_holding_a_second_equilibrium_never_passes():
     # two uncoupled damped pendula: (pi, 0, 0, 0) is an equilibrium, inside the ball of radius 3.5
     from nlverify.certify.conditions import Region
-    from nlverify.certify.smooth import prove_smooth_las
+    from nlverify.theory.regions.smooth_las import prove_smooth_las
     from nlverify.spec.loader import load_spec
 
     text = ('[design]\nname = "twin"\n\n[plant]\nkind = "ode"\nstates = ["a", "va", "b", "vb"]\n'

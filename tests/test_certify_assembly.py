@@ -10,7 +10,7 @@ from flint import fmpq
 
 from nlverify.certify.basis import gram_basis
 from nlverify.certify.conditions import Setup, build_program
-from nlverify.certify.exact import gram_identity, is_psd, project_gram
+from nlverify.exact.gram import gram_identity, is_psd, project_gram
 from nlverify.certify.loop import NotPolynomial, loop_from_field
 from nlverify.certify.program import CONST, SOSProgram, assemble
 
@@ -128,7 +128,7 @@ def test_clique_cover_of_a_path_and_sparse_bases():
 
 
 def test_joint_projection_over_blocks():
-    from nlverify.certify.exact import project_grams
+    from nlverify.exact.gram import project_grams
 
     b1, b2 = np.array([[1, 0]]), np.array([[1, 0], [0, 1]])
     # x^2 is fed by both blocks; x y and y^2 only by the second
@@ -139,7 +139,7 @@ def test_joint_projection_over_blocks():
 
 
 def test_scaled_dominance_proves_sdd_matrices_and_refuses_indefinite_ones():
-    from nlverify.certify.exact import _scaled_dominance
+    from nlverify.exact.gram import _scaled_dominance
 
     # [[1, 2], [2, 5]] is PD (det 1) but not diagonally dominant; d = M(Q)^-1 1 = (7, 3) gives
     # 1*7 > 2*3 and 5*3 > 2*7, so D^-1 Q D is strictly dominant

@@ -16,7 +16,7 @@ import sympy as sp
 
 from nlverify.claims.registry import lookup
 from nlverify.spec.loader import load_spec
-from nlverify.theory import energy_regions as R
+from nlverify.theory.regions import energy_regions as R
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "pelican-pi2d.toml"

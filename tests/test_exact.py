@@ -2,7 +2,7 @@
 
 import sympy as sp
 
-from nlverify.theory.exact import decide_zero, exact_rank, routh_hurwitz
+from nlverify.exact.decide import decide_zero, exact_rank, routh_hurwitz
 
 
 def test_hurwitz_stable_second_order():

@@ -5,7 +5,7 @@ import pytest
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.spec.expr import MAX_DEPTH, MAX_LENGTH, exact_number, parse_expression, sat
+from nlverify.symbols.parse import MAX_DEPTH, MAX_LENGTH, exact_number, parse_expression, sat
 
 x, y, k = sp.symbols("x y k", real=True)
 NAMES = {"x": x, "y": y, "k": k}

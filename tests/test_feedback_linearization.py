@@ -12,9 +12,9 @@ import sympy as sp
 from nlverify.errors import SpecError
 from nlverify.model.system import symbol
 from nlverify.pipeline import verify_spec
-from nlverify.report.model import Status
+from nlverify.results import Status
 from nlverify.spec.loader import load_spec
-from nlverify.theory.feedback_linearization import (
+from nlverify.theory.feedback_linearization.conditions import (
     AffineSystem,
     feedback_linearization,
     io_linearization,
@@ -190,7 +190,7 @@ def test_involutivity_failing_to_high_order(power, decided):
 
 
 def test_truncated_series_matches_sympy_series():
-    from nlverify.theory.zero_test import _TruncatedSeries
+    from nlverify.theory.feedback_linearization.zero_test import _TruncatedSeries
 
     t = sp.Symbol("t")
     e = (sp.sin(x1) * sp.exp(x2) + sp.log(1 + x1 * x2) - sp.sqrt(4 + x2) / (3 - x1) + sp.cos(x1 + x2) ** 3
@@ -338,7 +338,7 @@ def test_flexible_joint_evidence_is_spec_text_of_the_hand_derivation():
     for key in ("linearizing_output", "z", "alpha", "beta", "rank", "involutive"):
         assert key in ev
     assert ev["linearizing_output"] == "x1"
-    from nlverify.spec.expr import parse_expression
+    from nlverify.symbols.parse import parse_expression
 
     names = {s.name: s for s in (*X4, I, J, m, g0, l, k)}
     for text, want in zip(ev["z"], Z_HAND):
@@ -570,7 +570,7 @@ def test_euler_lagrange_plants_take_the_linearization_claims():
     assert f.holds is True and f.evidence["vector_relative_degree"] == [2, 2]
     el = spec.model.plant.structure
     Dinv = spec.model.numeric(sp.Matrix(el.D)).inv()
-    from nlverify.spec.expr import parse_expression  # the evidence is spec text: read it back safely
+    from nlverify.symbols.parse import parse_expression  # the evidence is spec text: read it back safely
     names = {s.name: s for s in list(spec.model.plant.states) + list(spec.model.parameters)}
     got = sp.Matrix([[parse_expression(e, names) for e in row] for row in f.evidence["decoupling_matrix"]])
     assert all(sp.simplify(spec.model.numeric(got[i, j]) - Dinv[i, j]) == 0 for i in range(2) for j in range(2))

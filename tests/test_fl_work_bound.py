@@ -1,4 +1,4 @@
-"""The work bound of the symbolic elimination (theory/distributions.py) and the Taylor-polynomial
+"""The work bound of the symbolic elimination (theory/feedback_linearization/distributions.py) and the Taylor-polynomial
 values ad_f^k g (x0) used after it trips."""
 
 from __future__ import annotations
@@ -7,11 +7,11 @@ from pathlib import Path
 
 import sympy as sp
 
-import nlverify.theory.distributions as dist
+import nlverify.theory.feedback_linearization.distributions as dist
 from nlverify.pipeline import verify_spec
 from nlverify.spec.loader import load_spec
-from nlverify.theory.affine_system import AffineSystem
-from nlverify.theory.lie import lie_bracket
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem
+from nlverify.theory.feedback_linearization.lie import lie_bracket
 
 ROOT = Path(__file__).parent.parent
 x1, x2, x3 = sp.symbols("x1 x2 x3", real=True)

@@ -1,4 +1,4 @@
-"""GAS of Kelly's normalized and Arimoto's saturated PID (theory/global_pid.py): the explicit
+"""GAS of Kelly's normalized and Arimoto's saturated PID (theory/energy/global_pid.py): the explicit
 thresholds against hand algebra, the bound lemmas as properties, the certificates against the
 true loop (a hand-coded Pelican arm, not the code under test), and designs that must not pass."""
 
@@ -12,7 +12,7 @@ import sympy as sp
 
 from nlverify.claims.registry import lookup
 from nlverify.spec.loader import load_spec
-from nlverify.theory import global_pid as G
+from nlverify.theory.energy import global_pid as G
 
 import hand_pelican as hp
 

@@ -12,9 +12,9 @@ from nlverify.claims.registry import Claim, Finding
 from nlverify.pipeline import status_of
 from nlverify.report.json_report import render_json
 from nlverify.report.junit import render_junit
-from nlverify.report.model import ClaimResult, DesignResult, Report, Status
+from nlverify.results import ClaimResult, DesignResult, Report, Status
 from nlverify.report.terminal import render_table
-from nlverify.theory.exact import decide_positive, decide_zero, exact_rank, hurwitz_coefficients
+from nlverify.exact.decide import decide_positive, decide_zero, exact_rank, hurwitz_coefficients
 
 # -- exact decisions --------------------------------------------------------------------------------
 NESTED_ZERO = sp.sqrt(2) + sp.sqrt(3) - sp.sqrt(5 + 2 * sp.sqrt(6))  # = 0, not syntactically
@@ -108,7 +108,7 @@ def test_exact_decisions_abstain_on_huge_constants_without_evaluating_them(const
     assert decide_zero(HUGE) is None and decide_zero(HUGE - 1) is None
     assert decide_positive(HUGE + 2) is None
     assert exact_rank(sp.Matrix([[HUGE, 1], [1, 1]])) is None
-    from nlverify.theory.exact import routh_hurwitz
+    from nlverify.exact.decide import routh_hurwitz
 
     assert routh_hurwitz(sp.Matrix([[-HUGE - 2]]))[0] is None
     assert constant_bits["bits"] < 10_000  # sin(exp(exp(20))) itself would need ~7e8 bits of pi
@@ -116,7 +116,7 @@ def test_exact_decisions_abstain_on_huge_constants_without_evaluating_them(const
 
 def test_huge_numbers_in_a_spec_are_refused_or_undecided(tmp_path):
     from nlverify.errors import SpecError
-    from nlverify.spec.expr import parse_expression
+    from nlverify.symbols.parse import parse_expression
 
     for text in ("sin(exp(exp(20)))", "exp(231)", "10**64*10**64", "(-8)**(1/3)", "asin(2)"):
         with pytest.raises(SpecError):

@@ -15,10 +15,10 @@ import sympy as sp
 from nlverify.errors import SpecError
 from nlverify.model.system import symbol
 from nlverify.pipeline import verify_files
-from nlverify.spec.expr import parse_expression
+from nlverify.symbols.parse import parse_expression
 from nlverify.spec.loader import load_spec
-from nlverify.theory.affine_system import AffineSystem
-from nlverify.theory.linearized_certificate import (
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem
+from nlverify.theory.feedback_linearization.linearized_certificate import (
     linearized_certificate,
     lyapunov_matrix,
     triangular_diffeomorphism,
@@ -148,7 +148,7 @@ def test_two_link_arm_computed_torque_is_gas_in_x():
 
 
 def test_nonvanishing_denominators():
-    from nlverify.theory.linearized_certificate import analytic_on_rn, nonvanishing
+    from nlverify.theory.feedback_linearization.linearized_certificate import analytic_on_rn, nonvanishing
 
     assert nonvanishing(3 + sp.cos(x1)) is True
     assert nonvanishing(1 - sp.cos(x1)) is False        # zero at x1 = 0 (root c = 1 at the interval's end)

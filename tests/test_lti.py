@@ -14,9 +14,9 @@ import pytest
 import sympy as sp
 
 from nlverify.pipeline import verify_file
-from nlverify.report.model import Status
+from nlverify.results import Status
 from nlverify.spec.loader import load_spec
-from nlverify.theory.lti import (
+from nlverify.theory.lti.decisions import (
     S, charpoly, composite_matrix, kalman_controllable, pbh_detectable, pbh_stabilizable, rank_at_roots,
     separation, uncontrollable_charpoly,
 )
@@ -122,7 +122,7 @@ def _random_plant(rng, n, m, rank_b):
 
 
 def _stable_poly(poly):
-    from nlverify.theory.exact import hurwitz_coefficients
+    from nlverify.exact.decide import hurwitz_coefficients
 
     return hurwitz_coefficients(poly.all_coeffs())[0]
 
@@ -388,7 +388,7 @@ def test_observer_gains_are_read_off_a_hand_written_controller(tmp_path):
     (S**4 + 3 * S**2 + 1, (0, 4, 0)),   # irreducible, all four roots on the imaginary axis
 ])
 def test_root_signs_hand_cases(poly, signs):
-    from nlverify.theory.lti import root_signs
+    from nlverify.theory.lti.decisions import root_signs
 
     assert root_signs(sp.Poly(poly, S)) == signs
 
@@ -406,7 +406,7 @@ def test_pbh_evidence_counts_the_unstable_roots_exactly():
     (S**5 + 2 * S**4 + 3 * S**3 + 4 * S**2 + 5 * S + 7, None),  # checked against root isolation below
 ])
 def test_root_signs_regular_routh_case_agrees_with_root_isolation(poly, signs):
-    from nlverify.theory import lti
+    from nlverify.theory.lti import decisions as lti
 
     p = sp.Poly(poly, S)
     fast = lti.root_signs(p)

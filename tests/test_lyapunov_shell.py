@@ -53,7 +53,7 @@ def _v(text: str):
     import sympy as sp
 
     x1, x2 = sp.symbols("x1 x2")
-    from nlverify.spec.expr import parse_expression
+    from nlverify.symbols.parse import parse_expression
 
     V = parse_expression(text, {"x1": x1, "x2": x2})
     f = sp.Matrix([-x2, x1 + (x1**2 - 1) * x2])

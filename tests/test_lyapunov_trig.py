@@ -1,5 +1,5 @@
 """The lyapunov claim (LAS, quadratic, ball / estimate) on non-polynomial loops: the interval path
-of nlverify.certify.smooth. Truth is hand-derived: the Lyapunov equation of a 2x2 companion matrix,
+of nlverify.theory.regions.smooth_las. Truth is hand-derived: the Lyapunov equation of a 2x2 companion matrix,
 equilibria of pendula, and the fact that no certified sublevel set can hold a second equilibrium."""
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def test_irrational_jacobian_that_is_not_hurwitz_does_not_pass(tmp_path):
 
 def test_work_budget_gives_inconclusive_not_pass():
     from nlverify.certify.conditions import Region
-    from nlverify.certify.smooth import prove_smooth_las
+    from nlverify.theory.regions.smooth_las import prove_smooth_las
     from nlverify.spec.loader import load_spec
 
     model = load_spec(ROOT / "specs" / "pendulum-pd.toml").model

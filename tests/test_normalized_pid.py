@@ -1,4 +1,4 @@
-"""Kelly's normalized PID (Eqs. (64)-(65)) on a region: theory/normalized_pid.py, against hand
+"""Kelly's normalized PID (Eqs. (64)-(65)) on a region: theory/regions/normalized_pid.py, against hand
 algebra and sampled properties of the certificate it returns."""
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ import sympy as sp
 from nlverify.model.euler_lagrange import el_plant
 from nlverify.model.system import symbol
 from nlverify.spec.loader import load_spec
-from nlverify.theory.passivity import el_passivity, exact_psd, lti_passivity, nonnegative
+from nlverify.theory.passivity.storage import el_passivity, exact_psd, lti_passivity, nonnegative
 
 R = sp.Rational
 q1, q2, dq1, dq2 = (symbol(n) for n in ("q1", "q2", "dq1", "dq2"))

@@ -14,7 +14,7 @@ from nlverify.pipeline import verify_files
 from nlverify.report.html import node_html
 from nlverify.report.index import write_reports
 from nlverify.report.mathml import expr_latex, expr_mathml, parse_math
-from nlverify.report.model import ClaimResult, DesignResult, Report, Status
+from nlverify.results import ClaimResult, DesignResult, Report, Status
 from nlverify.report.view import Fields, Math, MatrixNode, Number, TableNode, Text, evidence_node
 
 from report_checks import check_html, fragments, parse_xml

@@ -12,7 +12,7 @@ import pytest
 
 from nlverify.errors import SpecError
 from nlverify.pipeline import verify_file
-from nlverify.report.model import Status
+from nlverify.results import Status
 from nlverify.simulate import compile_field, integrate
 from nlverify.spec.loader import load_spec
 
@@ -294,7 +294,7 @@ initial = { random = 200, box = [[-1, 1], [-1, 1], [-1, 1], [-1, 1]], seed = 1 }
 
 def _with_certificate(tmp_path, V: str, region=None):
     from nlverify.pipeline import verify_spec
-    from nlverify.report.model import ClaimResult
+    from nlverify.results import ClaimResult
     from nlverify.simulate.crosscheck import cross_check
 
     spec = load_spec(write(tmp_path, PENDULUM.replace("certificate = {{ V = \"{V}\"{level} }}\n", "")

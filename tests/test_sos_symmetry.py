@@ -253,7 +253,7 @@ def test_tampered_block_diagonal_certificate_is_refused():
 def test_project_affine_is_the_exact_minimum_norm_correction_per_component():
     from flint import fmpq
 
-    from nlverify.certify.exact import project_affine
+    from nlverify.exact.gram import project_affine
 
     F = Fraction
     # c0 = c1 (a component of two variables), c2 + 2 c3 = 1 (another), c4 untouched
@@ -333,7 +333,7 @@ def test_direct_form_with_a_margin_matches_the_cvxpy_model(relaxation):
 def test_block_projection_is_exact_and_matches_hand_algebra():
     from flint import fmpq
 
-    from nlverify.certify.exact import gram_polynomial, project_grams
+    from nlverify.exact.gram import gram_polynomial, project_grams
 
     # blocks [x] and [y, x y] for target 2 x^2 + 3 y^2 + x^2 y^2 + x y^2 (rounded Grams slightly off)
     b1, b2 = np.array([[1, 0]]), np.array([[0, 1], [1, 1]])

@@ -18,9 +18,9 @@ from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
 from nlverify.model.system import TIME, ClosedLoop, symbol
 from nlverify.pipeline import check_claim
-from nlverify.report.model import Status
+from nlverify.results import Status
 from nlverify.spec.loader import load_spec
-from nlverify.theory.tracking import decay_rate, error_dynamics, error_symbols
+from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 ROOT = Path(__file__).resolve().parents[1]
 

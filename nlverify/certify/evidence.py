@@ -16,7 +16,7 @@ import sympy as sp
 
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import lie_derivative, poly_from_terms, poly_to_expr, poly_terms
-from nlverify.theory.exact import decide_zero, routh_hurwitz
+from nlverify.exact.decide import decide_zero, routh_hurwitz
 
 __all__ = ["disprove", "counterexample"]
 
@@ -127,7 +127,7 @@ def counterexample(loop: PolynomialLoop, v_float: dict | None) -> dict | None:
     if value < 0:
         return None
     symbols = [sp.Symbol(nm, real=True) for nm in loop.names]
-    from nlverify.spec.printer import format_expr
+    from nlverify.symbols.printer import format_expr
 
     return {"state": {nm: str(v) for nm, v in zip(loop.names, point)},
             "V": format_expr(poly_to_expr(V, symbols)),

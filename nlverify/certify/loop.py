@@ -71,7 +71,7 @@ class PolynomialLoop:
 
     def field_text(self) -> list[str]:
         from nlverify.certify.poly import poly_to_expr
-        from nlverify.spec.printer import format_expr
+        from nlverify.symbols.printer import format_expr
 
         symbols = [sp.Symbol(n, real=True) for n in self.names]
         return [format_expr(poly_to_expr(fi, symbols)) for fi in self.f]
@@ -79,7 +79,7 @@ class PolynomialLoop:
     def display_text(self, p) -> str:
         """A ring element in spec syntax, recast variables written as sin/cos of their angle."""
         from nlverify.certify.poly import poly_to_expr
-        from nlverify.spec.printer import format_expr
+        from nlverify.symbols.printer import format_expr
 
         expr = poly_to_expr(p, [sp.Symbol(n, real=True) for n in self.names])
         if self.recast:

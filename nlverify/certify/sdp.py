@@ -1,6 +1,6 @@
 """Solve an assembled SOS program with Clarabel — the only module that talks to a solver.
 
-The answer is a hint, never a proof: ``nlverify.certify.exact`` decides. ``margin`` asks for an
+The answer is a hint, never a proof: ``nlverify.exact.gram`` decides. ``margin`` asks for an
 interior point (every Gram block >= margin * I, or diagonally dominant by margin) so that the
 rounding to rationals that follows does not fall off the PSD cone. ``relaxation`` chooses the
 cone: "sos" (full PSD blocks), "sdsos" (scaled diagonally dominant: 2x2 SOC blocks) or "dsos"

@@ -17,7 +17,7 @@ import numpy as np
 from flint import fmpq
 
 from nlverify.certify.conditions import Setup, build_program
-from nlverify.certify.exact import is_psd, project_affine, round_rational
+from nlverify.exact.gram import is_psd, project_affine, round_rational
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.program import CONST, assemble
 from nlverify.certify.symmetry import describe, merge_blocks
@@ -55,7 +55,7 @@ def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
 
 
 def _reach(basis: np.ndarray) -> set:
-    from nlverify.certify.exact import _pairs
+    from nlverify.exact.gram import _pairs
 
     return set(_pairs(basis)[0]) if len(basis) else set()
 

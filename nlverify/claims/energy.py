@@ -1,18 +1,18 @@
 """``energy_lyapunov``: energy-based Lyapunov certificates for EL loops (issue 4, §5).
 
-The template comes with the controller kind (``theory.energy``): the total energy plus the shaped
+The template comes with the controller kind (``theory.energy.templates``): the total energy plus the shaped
 potential for pd_gravity and dirty_derivative (GAS by an exact V' identity, a sound convexity
 bound and LaSalle), Kelly's strict function with an ε cross term for pid (LAS on a stated region,
 by interval arithmetic; GAS never passes, Prop. 5 being semiglobal), and for the position-feedback
 loops pd_observer (Prop. 8) and pi2d (Prop. 7) the quadratic V of the linearization in the
-article's coordinates (``theory.energy_regions``): LAS on a region, or for Prop. 8 a uniform
+article's coordinates (``theory.regions.energy_regions``): LAS on a region, or for Prop. 8 a uniform
 ultimate bound η with the friction, the load disturbance and the uncompensated gravity as bounded
 inputs (``property = "UUB"``, ``initial_ball``, ``gravity_compensation``, ``eta_at_most``).
 Kelly's normalized PID and Arimoto's saturated PID also take ``property = "GAS"``: their Lyapunov
 functions with the cross term δ hᵀD q', h = q̃/(1 + ‖q̃‖) or sat(q̃), with δ chosen and the
-conditions proven exactly (``theory.global_pid``). Tomei's adaptive PD takes ``property`` =
+conditions proven exactly (``theory.energy.global_pid``). Tomei's adaptive PD takes ``property`` =
 "convergence" (default: q̃, q' → 0 from every state) or "GAS" (also Φ(q_d) of full column rank),
-from his Lyapunov function (``theory.adaptive_pd``).
+from his Lyapunov function (``theory.energy.adaptive_pd``).
 
 Options: ``property`` = "GAS" | "LAS" (default GAS for energy templates, LAS for pid),
 ``epsilon`` (pid: a fixed ε instead of the search), ``region = { ball = r }`` or
@@ -33,8 +33,8 @@ from nlverify.budget import Budget
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
-from nlverify.spec.expr import sat
-from nlverify.spec.printer import format_expr
+from nlverify.symbols.parse import sat
+from nlverify.symbols.printer import format_expr
 from nlverify.spec.reader import TableReader
 
 _DEFAULT_BALLS = (0.5, 0.2, 0.1)
@@ -48,13 +48,13 @@ MAX_CANDIDATES = 2 * len(_DEFAULT_BALLS)
 def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     from nlverify.spec.el_controllers import ELControl
     from nlverify.interval.boxes import Region
-    from nlverify.theory.energy import ENERGY_KINDS, STRICT_KINDS
+    from nlverify.theory.energy.templates import ENERGY_KINDS, STRICT_KINDS
 
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl):
         raise reader.error("energy_lyapunov needs one of the article's EL controller kinds", "kind",
                            suggestion="Use controller kind pd_gravity, dirty_derivative, pid, pid_saturated, pd_observer or pi2d.")
-    from nlverify.theory.energy_regions import REGION_KINDS
+    from nlverify.theory.regions.energy_regions import REGION_KINDS
 
     kind = control.kind
     regional = kind in REGION_KINDS or kind == "pid_normalized"
@@ -140,7 +140,7 @@ def check_energy(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "an energy-based Lyapunov certificate of the set-point")) is not None:
         return refused
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory import energy as E
+    from nlverify.theory.energy import templates as E
 
     control = model.controller.structure
     kind, opts = control.kind, claim.options
@@ -153,7 +153,7 @@ def check_energy(model: Model, claim: Claim) -> Finding:
             return finding
         if kind in E.STRICT_KINDS:
             return _check_strict_kind(model, opts)
-        from nlverify.theory.energy_regions import REGION_KINDS
+        from nlverify.theory.regions.energy_regions import REGION_KINDS
 
         if kind in REGION_KINDS or kind == "pid_normalized":
             return _check_regional(model, opts)
@@ -175,7 +175,7 @@ def _steps(steps) -> dict:
 
 
 def _check_energy_kind(model: Model, opts, d_m) -> Finding:
-    from nlverify.theory import energy as E
+    from nlverify.theory.energy import templates as E
 
     template = E.energy_template(model)
     holds, steps, vdot = E.prove_energy(model, template, d_m)
@@ -195,7 +195,7 @@ def _check_energy_kind(model: Model, opts, d_m) -> Finding:
 
 def _check_strict_kind(model: Model, opts) -> Finding:
     from nlverify.interval.boxes import Region
-    from nlverify.theory import energy as E
+    from nlverify.theory.energy import templates as E
 
     template = E.strict_template(model)
     tau, step0 = E.forces(model)
@@ -277,7 +277,7 @@ def _check_regional(model: Model, opts) -> Finding:
     """pd_observer (Prop. 8) and pi2d (Prop. 7): the quadratic V of the linearization, proven on a
     region (LAS) or on an annulus with bounded inputs (UUB)."""
     from nlverify.interval.boxes import Region
-    from nlverify.theory import energy_regions as R
+    from nlverify.theory.regions import energy_regions as R
 
     kind = model.controller.structure.kind
     prop = _PROPOSITION[kind]
@@ -312,11 +312,11 @@ def _check_regional(model: Model, opts) -> Finding:
     if opts["region"] is None:
         evidence["note"] = "no region given: the default ball of radius 0.2 in x"
     if kind == "pid_normalized":
-        from nlverify.theory.normalized_pid import prove_normalized_pid
+        from nlverify.theory.regions.normalized_pid import prove_normalized_pid
 
         evidence["template"] = ("quadratic V = e'Pe of the linearization; the normalization y~/(1 + |y~|) is not C^2 "
                                 "at 0, so -V' is bounded below by a smooth g (its remainder is at most "
-                                "|eps Ki| |y~|^2) and g > 0 is proven (see theory/normalized_pid.py)")
+                                "|eps Ki| |y~|^2) and g > 0 is proven (see theory/regions/normalized_pid.py)")
         proof = prove_normalized_pid(model, region, Budget(opts["max_boxes"], opts["max_operations"]))
     else:
         proof = R.prove_regional(model, region, Budget(opts["max_boxes"], opts["max_operations"]))
@@ -335,9 +335,9 @@ def _check_regional(model: Model, opts) -> Finding:
 
 def _check_nonlinear_pid_gas(model: Model) -> Finding:
     """Kelly's normalized / Arimoto's saturated PID, GAS: the explicit Lyapunov functions of
-    theory.global_pid."""
+    theory.energy.global_pid."""
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.global_pid import BOUND_NAMES, prove_gas
+    from nlverify.theory.energy.global_pid import BOUND_NAMES, prove_gas
 
     kind = model.controller.structure.kind
     bounds = cached_bounds(model, BOUND_NAMES)
@@ -362,9 +362,9 @@ def _check_nonlinear_pid_gas(model: Model) -> Finding:
 
 
 def _check_tomei(model: Model, opts) -> Finding:
-    """Tomei's adaptive PD: his Lyapunov function (theory.adaptive_pd)."""
+    """Tomei's adaptive PD: his Lyapunov function (theory.energy.adaptive_pd)."""
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.adaptive_pd import BOUND_NAMES, prove_tomei
+    from nlverify.theory.energy.adaptive_pd import BOUND_NAMES, prove_tomei
 
     bounds = cached_bounds(model, BOUND_NAMES)
     prop = opts["property"]

@@ -21,8 +21,8 @@ from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model, as_sympy
 from nlverify.spec.reader import TableReader
-from nlverify.theory.bounds import Bound, el_bounds
-from nlverify.theory.euler_lagrange import structure_checks
+from nlverify.theory.euler_lagrange.bounds import Bound, el_bounds
+from nlverify.theory.euler_lagrange.structure import structure_checks
 
 _BOUND_NAMES = ("d_m", "d_M", "k_c", "k_g", "k_v")
 _CACHE: dict[tuple, Bound] = {}
@@ -145,7 +145,7 @@ def check_gain_conditions(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "the proposition's gain conditions (set-point regulation)")) is not None:
         return refused
     from nlverify.spec.el_controllers import ELControl
-    from nlverify.theory.gain_conditions import evaluate_gain_conditions
+    from nlverify.theory.gains.conditions import evaluate_gain_conditions
 
     if model.controller is None or not isinstance(model.controller.structure, ELControl):
         return Finding(None, "gain_conditions needs one of the article's EL controller kinds", {},
@@ -199,9 +199,9 @@ def _plant_hypotheses(model: Model) -> tuple:
     passive dissipation (R's symmetric part PSD, friction power >= 0). Without these a
     'negative damping' R = -5 or an inertia [[-1]] passed the PD + gravity conditions (GAS)
     for loops that are unstable. Computed torque cancels R and F exactly, so only D counts there."""
-    from nlverify.theory.euler_lagrange import check_positive_definite
-    from nlverify.theory.gain_conditions import Condition
-    from nlverify.theory.passivity import exact_psd, nonnegative
+    from nlverify.theory.euler_lagrange.structure import check_positive_definite
+    from nlverify.theory.gains.conditions import Condition
+    from nlverify.theory.passivity.storage import exact_psd, nonnegative
 
     el = _el(model)
     pd = check_positive_definite(el, model.numeric, cached_bounds(model, ("d_m",))["d_m"])
@@ -269,7 +269,7 @@ def read_passive_options(reader: TableReader, model: Model) -> Mapping[str, Any]
 
 
 def check_passive(model: Model, claim: Claim) -> Finding:
-    from nlverify.theory.passivity import affine_passivity, el_passivity, lti_passivity
+    from nlverify.theory.passivity.storage import affine_passivity, el_passivity, lti_passivity
 
     prop, delta = claim.options["property"], claim.options["delta"]
     kind = model.plant.kind
@@ -300,7 +300,7 @@ def _inertia_positive_everywhere(model: Model):
     undecided for a non-periodic coordinate); D = 1 - q^2 with q in [-1/2, 1/2] passed before."""
     from dataclasses import replace
 
-    from nlverify.theory.euler_lagrange import check_positive_definite
+    from nlverify.theory.euler_lagrange.structure import check_positive_definite
 
     el = _el(model)
     if el.ranges:
@@ -315,7 +315,7 @@ def _storage_bounded_below(model: Model, storage) -> tuple[bool | None, str]:
     EL: H = 1/2 q'^T D q' + V needs D(q) > 0 (as el_structure decides it) and V bounded below
     (every term >= 0, or a finite arb lower bound over one period / the declared ranges).
     Control-affine: the given H - H(x0) is >= 0 term by term."""
-    from nlverify.theory.passivity import nonnegative
+    from nlverify.theory.passivity.storage import nonnegative
 
     plant = model.plant
     if plant.kind == "euler_lagrange":
@@ -323,8 +323,8 @@ def _storage_bounded_below(model: Model, storage) -> tuple[bool | None, str]:
 
         from flint import arb
 
-        from nlverify.theory.balls import ArbEvaluator
-        from nlverify.theory.bounds import Unbounded, Unsupported, configuration_domain
+        from nlverify.interval.balls import ArbEvaluator
+        from nlverify.theory.euler_lagrange.bounds import Unbounded, Unsupported, configuration_domain
 
         el = _el(model)
         pd = _inertia_positive_everywhere(model)
@@ -367,7 +367,7 @@ register(ClaimKind(
 
 # -- free_el_stability --------------------------------------------------------------------------
 def check_free_el_stability(model: Model, claim: Claim) -> Finding:
-    from nlverify.theory.euler_lagrange import Check, free_el_hypotheses
+    from nlverify.theory.euler_lagrange.structure import Check, free_el_hypotheses
 
     el = _el(model)
     q_bar = tuple(model.numeric(e) for e in model.plant.equilibrium[:el.n])

@@ -1,6 +1,6 @@
 """Feedback-linearization claims: ``feedback_linearizable``, ``relative_degree``, ``input_output_linearizable``.
 
-Thin adapters: read the claim's options, hand the plant to ``theory.feedback_linearization``, and
+Thin adapters: read the claim's options, hand the plant to ``theory.feedback_linearization.conditions``, and
 render what it established as a ``Finding`` whose evidence expressions are spec-syntax strings.
 """
 
@@ -13,9 +13,9 @@ import sympy as sp
 
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model, as_sympy
-from nlverify.spec.printer import format_expr, format_matrix
+from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import Names, TableReader
-from nlverify.theory.feedback_linearization import (
+from nlverify.theory.feedback_linearization.conditions import (
     AffineSystem,
     Level,
     Linearization,
@@ -23,7 +23,7 @@ from nlverify.theory.feedback_linearization import (
     io_linearization,
     relative_degree,
 )
-from nlverify.theory.lie import tidy
+from nlverify.theory.feedback_linearization.lie import tidy
 
 _PLANTS = ("control_affine", "lti", "euler_lagrange")
 _FACTOR_TERMS_OPS = 60  # pull out common factors for the reader only in expressions this small
@@ -89,7 +89,7 @@ def _outputs_of(model: Model) -> list[sp.Expr] | None:
 # feedback_linearizable
 # ------------------------------------------------------------------------------------------------
 def check_feedback_linearizable(model: Model, claim: Claim) -> Finding:
-    from nlverify.theory.feedback_linearization import feedback_linearization
+    from nlverify.theory.feedback_linearization.conditions import feedback_linearization
 
     system = _system(model)
     result = feedback_linearization(system, _outputs_of(model))

@@ -4,7 +4,7 @@
     kind = "linearized_lyapunov"
     property = "GAS"            # "GAS" (default) | "LAS"
 
-Thin adapter over ``theory.linearized_certificate``: the plant's linearizing feedback (Theorem 1,
+Thin adapter over ``theory.feedback_linearization.linearized_certificate``: the plant's linearizing feedback (Theorem 1,
 Eqs. (21), (26)), the identity u = alpha - beta K S(x) for the spec's own controller, the exact
 Lyapunov matrix of A_c - B_c K, and the diffeomorphism argument that carries GAS back to x.
 Evidence expressions are spec-syntax strings.
@@ -20,10 +20,10 @@ import sympy as sp
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
-from nlverify.spec.printer import format_expr, format_matrix
+from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.theory.affine_system import AffineSystem
-from nlverify.theory.linearized_certificate import linearized_certificate
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem
+from nlverify.theory.feedback_linearization.linearized_certificate import linearized_certificate
 
 PROPERTIES = ("GAS", "LAS")
 

@@ -3,7 +3,7 @@
 ``stabilizable``, ``detectable`` (PBH tests), ``controllable``, ``observable`` (Kalman ranks),
 ``hurwitz`` (of A - BK, A - LC, A, or the closed-loop Jacobian) and ``separation_principle``
 (the spectrum of the observer loop of Eq. (13) is spec(A - BK) with spec(A - LC)). All decided
-exactly by ``nlverify.theory.lti``; floating-point eigenvalues appear in evidence for reading.
+exactly by ``nlverify.theory.lti.decisions``; floating-point eigenvalues appear in evidence for reading.
 
 Where the matrices come from: an ``lti`` plant's own A, B, C, K, L; for any other plant the
 Jacobians of f, G and h at the equilibrium (and K = -du/dx of a linear static controller). When
@@ -23,10 +23,10 @@ import sympy as sp
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import LTIData, Model
-from nlverify.spec.printer import format_matrix
+from nlverify.symbols.printer import format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.theory.exact import is_tame, routh_hurwitz
-from nlverify.theory.lti import (
+from nlverify.exact.decide import is_tame, routh_hurwitz
+from nlverify.theory.lti.decisions import (
     Mode, PBHResult, charpoly, float_roots, kalman_controllable, kalman_observable, pbh_detectable,
     pbh_stabilizable, separation,
 )
@@ -320,7 +320,7 @@ def _float_eigenvalues(matrix: sp.Matrix) -> list[str]:
 
 def _kink(model: Model, which: str, law: bool = True) -> str | None:
     """Why the Jacobian behind ``which`` is no linearization (abs/sign/sat at a kink), or None."""
-    from nlverify.theory.smoothness import kink_at
+    from nlverify.model.linearization import kink_at
 
     plant, loop = model.plant, model.closed_loop
     if isinstance(plant.structure, LTIData) and which != "closed_loop":

@@ -14,7 +14,7 @@
 The search (``nlverify.certify``) is the seed's Lyapunov approach made mechanical; every ``pass``
 comes from the exact rational check in ``nlverify.certify.verify``, never from the solver. A loop
 that is not polynomial/rational (sin, cos, exp, ...) is proven only for LAS with method "quadratic"
-and a region, by ``nlverify.certify.smooth`` (exact P from the linearization, arb interval bounds).
+and a region, by ``nlverify.theory.regions.smooth_las`` (exact P from the linearization, arb interval bounds).
 """
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ def _prepare(model: Model, options) -> Prepared | Finding:
 
     try:
         # sin/cos are recast (certify.trig) for the methods that search V in a ring; "quadratic"
-        # keeps the interval-arithmetic path of certify.smooth for non-polynomial loops
+        # keeps the interval-arithmetic path of theory.regions.smooth_las for non-polynomial loops
         loop = polynomial_loop(model, recast_trig=options["method"] in ("sos", "template"))
     except NotPolynomial as exc:
         return Finding(None, "no Lyapunov certificate attempted", {"closed_loop": "not polynomial"}, str(exc))
@@ -287,12 +287,12 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
 
 
 def _smooth_applies(options) -> bool:
-    """Non-polynomial loops: only LAS with a quadratic V on a region (certify.smooth)."""
+    """Non-polynomial loops: only LAS with a quadratic V on a region (theory.regions.smooth_las)."""
     return options["property"] == "LAS" and options["method"] == "quadratic" and options.get("region") is not None
 
 
 def _check_smooth(model: Model, options) -> Finding:
-    from nlverify.certify.smooth import prove_smooth_las
+    from nlverify.theory.regions.smooth_las import prove_smooth_las
 
     proof = prove_smooth_las(model, options["region"])
     ev = dict(proof.evidence)

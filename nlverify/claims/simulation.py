@@ -36,7 +36,7 @@ from nlverify.simulate.progress import terminal_progress
 from nlverify.simulate.rhs import TIME, compile_field, compile_functions, simulated_system
 from nlverify.simulate.evaluate import along, level_grid
 from nlverify.simulate.traces import SimulationTrace
-from nlverify.spec.printer import format_expr
+from nlverify.symbols.printer import format_expr
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["EXPECTATIONS", "read_simulation_options", "check_simulation"]

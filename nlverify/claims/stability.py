@@ -13,9 +13,9 @@ import sympy as sp
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
-from nlverify.spec.printer import format_matrix
-from nlverify.theory.exact import routh_hurwitz
-from nlverify.theory.smoothness import kink_at
+from nlverify.symbols.printer import format_matrix
+from nlverify.exact.decide import routh_hurwitz
+from nlverify.model.linearization import kink_at
 
 
 def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
@@ -67,7 +67,7 @@ def _tidy_constant(entry: sp.Expr) -> sp.Expr:
         return sp.simplify(entry) if not entry.is_number else entry
     if sp.count_ops(entry) <= _SIMPLIFY_OPS:
         return sp.simplify(entry)
-    from nlverify.theory.exact import _zero_as_rational_function
+    from nlverify.exact.decide import _zero_as_rational_function
 
     if _zero_as_rational_function(entry):
         return sp.Integer(0)

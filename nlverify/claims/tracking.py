@@ -25,10 +25,10 @@ import sympy as sp
 
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import TIME, Model
-from nlverify.spec.printer import format_expr, format_matrix
+from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.theory.exact import routh_hurwitz
-from nlverify.theory.tracking import DEFINED_FUNCTIONS, decay_rate, error_dynamics, error_symbols, first_singular
+from nlverify.exact.decide import routh_hurwitz
+from nlverify.theory.tracking.error_dynamics import DEFINED_FUNCTIONS, decay_rate, error_dynamics, error_symbols, first_singular
 
 __all__ = ["read_tracking_options", "check_tracking_error"]
 
@@ -52,7 +52,7 @@ def _expected_A(model: Model) -> sp.Matrix | None:
 
 def check_tracking_error(model: Model, claim: Claim) -> Finding:
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.euler_lagrange import check_positive_definite
+    from nlverify.theory.euler_lagrange.structure import check_positive_definite
 
     loop = model.closed_loop
     el = model.plant.structure

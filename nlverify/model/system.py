@@ -31,7 +31,7 @@ TIME = sp.Symbol("t", real=True)
 def as_sympy(value: object) -> sp.Basic:
     """An engine value (a sympy object, int, Fraction, numpy number) as sympy; text is refused.
 
-    Spec text reaches sympy only through the safe parser (``nlverify.spec.expr``). This strict
+    Spec text reaches sympy only through the safe parser (``nlverify.symbols.parse``). This strict
     conversion keeps that visible at every call site: a string raises instead of being parsed.
     """
     return sp.sympify(value, strict=True)

@@ -15,7 +15,7 @@ import sympy as sp
 from nlverify.model.system import TIME, Model
 from nlverify.report.mathml import (equation_latex, equation_mathml, expr_latex, expr_mathml,
                                     symbol_latex, symbol_mathml)
-from nlverify.spec.printer import format_expr
+from nlverify.symbols.printer import format_expr
 
 __all__ = ["Equation", "EquationBlock", "Parameter", "ModelDocument", "describe_model"]
 

@@ -22,7 +22,7 @@ from markupsafe import Markup
 
 from nlverify.report.document import ModelDocument
 from nlverify.report.mathml import expr_mathml, math_element, matrix_mathml
-from nlverify.report.model import DesignResult, Report, Status
+from nlverify.results import DesignResult, Report, Status
 from nlverify.report.view import (Code, Fields, Items, Math, MatrixNode, Node, Number,
                                   TableNode, Text, evidence_node, label_of, split_featured)
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from nlverify import __version__
 from nlverify.report.html import Provenance, render_design_html, render_index_html
 from nlverify.report.markdown import render_design_markdown, render_index_markdown
-from nlverify.report.model import DesignResult, Report
+from nlverify.results import DesignResult, Report
 from nlverify.simulate.traces import SimulationTrace
 
 if TYPE_CHECKING:

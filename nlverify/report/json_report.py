@@ -6,7 +6,7 @@ import json
 import math
 from collections.abc import Mapping
 
-from nlverify.report.model import Report
+from nlverify.results import Report
 
 __all__ = ["report_as_dict", "render_json"]
 
@@ -48,7 +48,7 @@ def _jsonable(value):
     try:
         import sympy as sp
 
-        from nlverify.spec.printer import format_expr, format_matrix
+        from nlverify.symbols.printer import format_expr, format_matrix
 
         if isinstance(value, sp.MatrixBase):
             return format_matrix(value)

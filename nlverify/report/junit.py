@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 
-from nlverify.report.model import Report, Status
+from nlverify.results import Report, Status
 
 __all__ = ["render_junit"]
 

@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 
 from nlverify.report.html import STATUS_MARK, Provenance
 from nlverify.report.mathml import expr_latex, matrix_latex
-from nlverify.report.model import DesignResult, Report, Status
+from nlverify.results import DesignResult, Report, Status
 from nlverify.report.view import (Code, Fields, Items, Math, MatrixNode, Node, Number,
                                   TableNode, Text, evidence_node, label_of, split_featured)
 

@@ -1,7 +1,7 @@
 """sympy → presentation MathML (for HTML) and LaTeX (for Markdown's ``$$``), and spec text → both.
 
 Browsers lay out MathML natively, so a report needs no CDN and no JavaScript. Spec text found in
-evidence is turned into math only by the safe parser (``spec.expr.parse_expression`` over the
+evidence is turned into math only by the safe parser (``symbols.parse.parse_expression`` over the
 model's names); text that does not parse stays text. Nothing here evaluates anything.
 
 Names print the way a control engineer writes them: ``x1`` → x₁ (sympy's sub/superscript rule),
@@ -21,7 +21,7 @@ from sympy.printing.mathml import MathMLPresentationPrinter
 
 from nlverify.model.system import as_sympy
 from nlverify.errors import SpecError
-from nlverify.spec.expr import parse_expression
+from nlverify.symbols.parse import parse_expression
 
 __all__ = ["expr_mathml", "expr_latex", "symbol_mathml", "symbol_latex", "math_element",
            "parse_math", "matrix_mathml", "matrix_latex", "equation_mathml", "equation_latex"]

@@ -6,7 +6,7 @@ import re
 import shutil
 import textwrap
 
-from nlverify.report.model import Report, Status
+from nlverify.results import Report, Status
 
 __all__ = ["render_table", "safe_text"]
 

@@ -22,12 +22,12 @@ import sympy as sp
 
 from nlverify.errors import SpecError
 from nlverify.model.system import Model
-from nlverify.report.model import ClaimResult, Status
+from nlverify.results import ClaimResult, Status
 from nlverify.simulate.evaluate import along, level_grid
 from nlverify.simulate.metrics import certificate_violation
 from nlverify.simulate.rhs import compile_functions, simulated_system
 from nlverify.simulate.traces import SimulationTrace
-from nlverify.spec.expr import parse_expression
+from nlverify.symbols.parse import parse_expression
 
 __all__ = ["Certificate", "certificates_in", "cross_check"]
 

@@ -2,7 +2,7 @@
 
 The expressions are sympy trees built by the safe spec parser (never from text here), so code
 generation by ``sympy.lambdify`` is safe; the module mapping is explicit so that the custom
-``sat`` of ``nlverify.spec.expr`` is a clip, and nothing else is looked up by name.
+``sat`` of ``nlverify.symbols.parse`` is a clip, and nothing else is looked up by name.
 
 Convention (python-control's ``(t, x, u, params)`` order, with u already closed): every generated
 function takes ``(t, X, P)`` with ``X`` of shape ``(n, N)`` (one column per trajectory), ``P`` of

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import sympy as sp
 
 from nlverify.model.system import Controller, Plant
-from nlverify.spec.expr import RESERVED_NAMES
+from nlverify.symbols.parse import RESERVED_NAMES
 from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
 

@@ -44,10 +44,10 @@ import sympy as sp
 
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import TIME, Controller, Plant
-from nlverify.spec.expr import sat
+from nlverify.symbols.parse import sat
 from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
-from nlverify.theory.tracking import first_singular
+from nlverify.theory.tracking.error_dynamics import first_singular
 
 __all__ = ["ELControl", "EL_CONTROLLER_KINDS", "TRACKING_KINDS", "build_controller"]
 

@@ -19,12 +19,12 @@ from nlverify.errors import SpecError
 from nlverify.model.closed_loop import close_loop, lti_gain_controller
 from nlverify.model.system import Design, Model, symbol
 from nlverify.spec.controllers import read_controller
-from nlverify.spec.expr import RESERVED_NAMES
+from nlverify.symbols.parse import RESERVED_NAMES
 from nlverify.spec.plants import read_plant
-from nlverify.spec.printer import format_expr
+from nlverify.symbols.printer import format_expr
 from nlverify.spec.reader import Names, TableReader
 from nlverify.spec.source import Source, format_key, read_source
-from nlverify.theory.exact import decide_zero, is_tame
+from nlverify.exact.decide import decide_zero, is_tame
 
 __all__ = ["Spec", "load_spec"]
 

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import sympy as sp
 
 from nlverify.model.system import LTIData, Plant, symbol
-from nlverify.spec.expr import RESERVED_NAMES
+from nlverify.symbols.parse import RESERVED_NAMES
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["PLANT_KINDS", "read_plant"]

@@ -15,7 +15,7 @@ from typing import Any
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.spec.expr import exact_number, parse_expression
+from nlverify.symbols.parse import exact_number, parse_expression
 from nlverify.spec.source import KeyPath, Source, format_key
 
 __all__ = ["Names", "TableReader", "MISSING"]

@@ -27,7 +27,7 @@ _TOML_WHERE = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
 class TomlFloat(float):
     """A TOML float that remembers the digits it was written with, so it can be read exactly.
 
-    It is a ``float`` in every other respect; ``spec.expr.exact_number`` reads ``digits``.
+    It is a ``float`` in every other respect; ``symbols.parse.exact_number`` reads ``digits``.
     """
 
     digits: str

@@ -12,7 +12,7 @@ Per controller kind (``spec.el_controllers``):
   conclusion of Prop. 5 — and the boundary is bracketed by bisection between a proven-stable
   and a proven-unstable σ. For ``pid_normalized`` also ε < ε*, the explicit form of Kelly's
   "ε > 0 small", and for ``pid_saturated`` Ki < σ* Ki, from their Lyapunov functions
-  (``theory.global_pid``), which give GAS.
+  (``theory.energy.global_pid``), which give GAS.
 - ``pi2d`` (Prop. 7): B > 4 d_M I / d_m (Eq. (72), ERRATA 7), Kp > (4 k_g + 1) I (Eq. (73)), all
   gains diagonal positive definite; plus the local bound along σ K_I as above (the proposition
   is semiglobal: "there exist gains").
@@ -46,10 +46,10 @@ from nlverify.model.closed_loop import close_loop
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
 from nlverify.spec.el_controllers import ELControl, build_controller
-from nlverify.spec.printer import format_matrix
-from nlverify.theory.balls import ball_routh_hurwitz
-from nlverify.theory.bounds import Bound, _eig_bound
-from nlverify.theory.exact import routh_hurwitz
+from nlverify.symbols.printer import format_matrix
+from nlverify.interval.balls import ball_routh_hurwitz
+from nlverify.theory.euler_lagrange.bounds import Bound, _eig_bound
+from nlverify.exact.decide import routh_hurwitz
 
 __all__ = ["Condition", "GainReport", "evaluate_gain_conditions", "exact_positive_definite", "stability_ray"]
 
@@ -158,7 +158,7 @@ def stability_ray(model: Model, control: ELControl, scale: Callable[[sp.Symbol],
     ``scale(σ)`` gives the gains at σ; ``direction`` is 'small' (stability for σ below a bound,
     e.g. K_I) or 'large' (above a bound, e.g. observer gains).
     """
-    from nlverify.theory.smoothness import kink_at
+    from nlverify.model.linearization import kink_at
 
     which = "sigma * K_I" if direction == "small" else "observer gains (sigma^2 Lp, sigma Ld)"
     # on the loop that is linearized: pid_normalized's |y~| is replaced by its derivative there
@@ -247,7 +247,7 @@ def _bracket(stable: Callable, direction: str, at_one: bool | None, steps: int =
 # -- energy shaping -----------------------------------------------------------------------------
 def _shaping_condition(model: Model, control: ELControl, el: ELData) -> Condition:
     """∂²V/∂q² + B Kp Bᵀ ≻ 0 for all q: the shaped potential is strongly convex."""
-    from nlverify.theory.bounds import gradient_jump_reason
+    from nlverify.theory.euler_lagrange.bounds import gradient_jump_reason
 
     name = "shaped potential strongly convex: d2V/dq2 + B Kp B' > 0 for all q"
     jump = gradient_jump_reason(model.numeric(el.V))
@@ -361,7 +361,7 @@ def _kg_exact(M: sp.Matrix, H: sp.Matrix | None, factor, offset, label: str, wha
 
 def _potential_hessian(model: Model, el: ELData) -> sp.Matrix | None:
     """∂²V/∂q², or None when it does not bound g (a sat in V: ``bounds.gradient_jump_reason``)."""
-    from nlverify.theory.bounds import gradient_jump_reason
+    from nlverify.theory.euler_lagrange.bounds import gradient_jump_reason
 
     if gradient_jump_reason(model.numeric(el.V)) is not None:
         return None
@@ -439,7 +439,7 @@ def evaluate_gain_conditions(model: Model, bounds_for: Callable[[tuple[str, ...]
         if not control.gravity_compensation:
             # "not zero" must be proven (a certified magnitude), never read off simplify(): a false
             # here fails the claim, and expect = false would turn that into a pass
-            from nlverify.theory.exact import decide_zero
+            from nlverify.exact.decide import decide_zero
 
             zeros = [decide_zero(model.numeric(e)) for e in control.u_star]
             if any(z is False for z in zeros):
@@ -484,7 +484,7 @@ def _regressor_condition(residual: sp.Matrix, el: ELData) -> Condition:
     witness q where a residual entry is proven non-zero. A residual sympy cannot simplify
     ((cos(pi/7) - cos(2 pi/7) + cos(3 pi/7) - 1/2) sin q, identically 0) was "fails", and
     gain_conditions with expect = false passed on conditions that hold."""
-    from nlverify.theory.exact import decide_zero
+    from nlverify.exact.decide import decide_zero
 
     name = "g(q) = Phi(q) theta"
     if residual == sp.zeros(el.n, 1):
@@ -572,7 +572,7 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
         s_m, s_M, s_c = samples
         # the refuting side: lambda_p, lambda_K at least, |K|^2 at most the true values (exact Rayleigh
         # quotients; a float eigenvalue below the true one made the sampled gamma* too large)
-        from nlverify.theory.global_pid import _rayleigh
+        from nlverify.theory.energy.global_pid import _rayleigh
 
         lp, lK = float(_rayleigh(Kp, largest=False)), float(_rayleigh(Ks, largest=False))
         nK2 = float(_rayleigh(K.T * K, largest=True))
@@ -589,11 +589,11 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
 def _nonlinear_pid_bound(model: Model, bounds_for: Callable) -> Condition:
     """eps < eps* (Kelly, Eqs. (64)-(65): "eps > 0 a small constant") or σ = 1 < σ* for Ki
     (Arimoto, Prop. 6: "K_I sufficiently small"), explicit from their Lyapunov functions
-    (``theory.global_pid`` has the derivation). Holds when conditions (A)-(D) are proven exactly
+    (``theory.energy.global_pid`` has the derivation). Holds when conditions (A)-(D) are proven exactly
     with the sound bounds; fails when the gain is above an upper bound of the threshold computed
     with the best sampled d_m, d_M, k_c, k_g (the threshold only shrinks as the bounds loosen, so
     the true one is below it too)."""
-    from nlverify.theory import global_pid as G
+    from nlverify.theory.energy import global_pid as G
 
     control = model.controller.structure
     saturated = control.kind == "pid_saturated"

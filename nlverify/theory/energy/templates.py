@@ -40,11 +40,11 @@ from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model, as_sympy
 from nlverify.proof import Step
 from nlverify.spec.el_controllers import ELControl
-from nlverify.spec.printer import format_expr
-from nlverify.theory.balls import ArbEvaluator, Unsupported
-from nlverify.theory.bounds import (_balls, _down, _eig_bound, _lower, _minimize, interval_positive_definite,
+from nlverify.symbols.printer import format_expr
+from nlverify.interval.balls import ArbEvaluator, Unsupported
+from nlverify.theory.euler_lagrange.bounds import (_balls, _down, _eig_bound, _lower, _minimize, interval_positive_definite,
                                     matrix_min_eig_lower)
-from nlverify.theory.gain_conditions import exact_positive_definite
+from nlverify.theory.gains.conditions import exact_positive_definite
 
 __all__ = ["ENERGY_KINDS", "STRICT_KINDS", "Template", "Step", "Region", "energy_template", "strict_template",
            "time_derivative", "prove_energy", "prove_strict", "epsilon_candidates"]
@@ -247,7 +247,7 @@ def time_derivative(model: Model, template: Template, tau: sp.Matrix) -> tuple[s
 
 # -- energy templates: GAS by identity + convexity + LaSalle ------------------------------------
 def _psd_rational(M: sp.Matrix) -> bool | None:
-    from nlverify.certify.exact import is_psd, q as fq
+    from nlverify.exact.gram import is_psd, q as fq
 
     M = sp.Matrix(M)
     if not all(e.is_Rational for e in M) or M != M.T:
@@ -257,7 +257,7 @@ def _psd_rational(M: sp.Matrix) -> bool | None:
 
 def _strongly_convex(model: Model, U: sp.Expr) -> Step:
     el = model.plant.structure
-    from nlverify.theory.bounds import gradient_jump_reason
+    from nlverify.theory.euler_lagrange.bounds import gradient_jump_reason
 
     jump = gradient_jump_reason(model.numeric(U))
     if jump is not None:  # V = 5 sat(q): Hessian Kp > 0, yet a concave kink gave a second equilibrium
@@ -318,14 +318,14 @@ def prove_energy(model: Model, template: Template, d_m: float | None) -> tuple[b
     if dm_ok and any(e.has(x) for x in el.ranges for e in sp.Matrix(el.D)):
         # a d_m over plant.ranges says nothing where the motion leaves the stroke: D(q) > 0 for
         # all q is needed (pointwise suffices: with U radially unbounded, V is too)
-        from nlverify.theory.euler_lagrange import check_positive_definite
+        from nlverify.theory.euler_lagrange.structure import check_positive_definite
 
         pd = check_positive_definite(el, model.numeric)
         dm_ok, dm_detail = pd.holds is True, f"D(q) > 0 for all q: {pd.detail}"
     steps.append(Step("kinetic energy >= 1/2 d_m |q'|^2", True if dm_ok else None, dm_detail))
     U = num(template.shaped)
     grad_d = [num(sp.diff(U, s).xreplace(dict(zip(el.q, L.control.q_d)))) for s in el.q]
-    from nlverify.theory.exact import decide_zero
+    from nlverify.exact.decide import decide_zero
 
     crit = all(decide_zero(sp.nsimplify(g) if g.has(sp.Float) else g) is True for g in grad_d)
     steps.append(Step("dU/dq(q_d) = 0", True if crit else None,
@@ -356,7 +356,7 @@ def _lasalle_energy(model: Model, template: Template, tau: sp.Matrix) -> Step:
         theta = L.xc + L.gains["b"] * L.y
         rest.update(dict(zip(L.xc, list(num(-L.gains["b"] * L.y)))))
         if not el.fully_actuated:
-            from nlverify.theory.gain_conditions import _propagation_condition
+            from nlverify.theory.gains.conditions import _propagation_condition
 
             prop = _propagation_condition(model, L.control, el)
             if prop.holds is not True:
@@ -464,7 +464,7 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
         return StrictProof(None, tuple(steps))
     f = minus.xreplace(sub)
     grad0 = [sp.diff(f, v).xreplace({x: 0 for x in e_vars}) for v in e_vars]
-    from nlverify.theory.exact import decide_zero
+    from nlverify.exact.decide import decide_zero
 
     if not all(decide_zero(g) is True for g in grad0) or decide_zero(f.xreplace({x: 0 for x in e_vars})) is not True:
         steps.append(Step("V'(0) = 0, grad V'(0) = 0", None, "could not prove"))
@@ -595,7 +595,7 @@ def _convex_level(W: sp.Expr, e_vars, region: Region, budget: Budget) -> tuple[f
     """(mu/2) lambda_min(S^-T S^-1) rho^2, a sound lower bound of W on the region's boundary when
     S'Hess(W)S >= mu I > 0 over the region (rho: the radius, or the smallest half-width); -inf
     when W(0) = 0, grad W(0) = 0 cannot be proven or the Hessian bound fails."""
-    from nlverify.theory.exact import decide_zero
+    from nlverify.exact.decide import decide_zero
 
     zero = {v: 0 for v in e_vars}
     if decide_zero(W.xreplace(zero)) is not True or not all(

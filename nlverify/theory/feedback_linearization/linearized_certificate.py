@@ -35,12 +35,12 @@ import sympy as sp
 from flint import fmpq
 
 from nlverify.model.system import as_sympy
-from nlverify.certify.exact import ldl_factors
-from nlverify.theory.affine_system import AffineSystem, exact_constant, jacobian_at_x0
-from nlverify.theory.exact import routh_hurwitz
-from nlverify.theory.feedback_linearization import feedback_linearization
-from nlverify.theory.lie import tidy
-from nlverify.theory.zero_test import ZeroTester, decide_constant
+from nlverify.exact.gram import ldl_factors
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant, jacobian_at_x0
+from nlverify.exact.decide import routh_hurwitz
+from nlverify.theory.feedback_linearization.conditions import feedback_linearization
+from nlverify.theory.feedback_linearization.lie import tidy
+from nlverify.theory.feedback_linearization.zero_test import ZeroTester, decide_constant
 
 __all__ = ["LinearizedCertificate", "linearized_certificate", "triangular_diffeomorphism", "lyapunov_matrix",
            "is_entire", "analytic_on_rn", "nonvanishing", "brunovsky_closed_loop"]

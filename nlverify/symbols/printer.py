@@ -1,6 +1,6 @@
 """sympy → the spec's own expression syntax, so evidence can be pasted back into a spec.
 
-The inverse of ``nlverify.spec.expr``: ``Abs`` prints as ``abs``, Euler's number as ``exp(1)``,
+The inverse of ``nlverify.symbols.parse``: ``Abs`` prints as ``abs``, Euler's number as ``exp(1)``,
 powers as ``**``. Symbols print as their spec names (states, inputs, parameters).
 """
 

@@ -20,9 +20,9 @@ from collections.abc import Mapping
 import sympy as sp
 
 from nlverify.model.system import as_sympy
-from nlverify.theory.affine_system import AffineSystem
-from nlverify.theory.exact import decide_zero
-from nlverify.theory.lie import tidy
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem
+from nlverify.exact.decide import decide_zero
+from nlverify.theory.feedback_linearization.lie import tidy
 
 __all__ = ["ZeroTester", "decide_constant", "format_point", "prove_identities"]
 

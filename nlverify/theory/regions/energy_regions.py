@@ -20,7 +20,7 @@ LAS on a region R (ball or box in ξ): c is the largest level with {V ≤ c} ⊆
 c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0},
 proven first by ``QuadraticPart`` (−V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ: the exact quadratic part
 W = −(AᵀP + PA) against interval Hessians of the field on the hull of {V ≤ c}, Lagrange remainder;
-one positive-definiteness check, no subdivision), else by the box cover of ``certify.smooth``.
+one positive-definiteness check, no subdivision), else by the box cover of ``theory.regions.smooth_las``.
 
 UUB (Prop. 8 as stated: no gravity compensation, friction and load disturbance bounded): the
 nominal loop F0 (with u* and without the bounded terms) plus G(ξ)δ, G = (0, D⁻¹, 0, 0)-part,
@@ -48,12 +48,12 @@ from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
 from nlverify.interval.cover import Settle, cover
 from nlverify.model.system import Model, as_sympy
-from nlverify.spec.printer import format_expr
-from nlverify.theory.balls import ArbEvaluator, Unsupported
-from nlverify.theory.bounds import _balls, _down, _up, interval_positive_definite
-from nlverify.theory.energy import Step
-from nlverify.theory.exact import decide_zero, routh_hurwitz
-from nlverify.theory.linearized_certificate import _positive_definite
+from nlverify.symbols.printer import format_expr
+from nlverify.interval.balls import ArbEvaluator, Unsupported
+from nlverify.theory.euler_lagrange.bounds import _balls, _down, _up, interval_positive_definite
+from nlverify.theory.energy.templates import Step
+from nlverify.exact.decide import decide_zero, routh_hurwitz
+from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite
 
 __all__ = ["REGION_KINDS", "Coordinates", "EllipsoidUUB", "QuadraticV", "RegionalProof", "UUBProof", "article_coordinates",
            "quadratic_v", "prove_regional", "prove_uub", "uub_system"]
@@ -165,7 +165,7 @@ def _fq(x) -> fmpq:
 
 def _eig_bound(P: sp.Matrix, upper: bool) -> sp.Rational:
     """A rational mu ≥ λ_max(P) (upper) or 0 < mu ≤ λ_min(P), proven by exact LDLᵀ."""
-    from nlverify.certify.smooth import _Refused, _rational_bound
+    from nlverify.theory.regions.smooth_las import _Refused, _rational_bound
 
     try:
         return _rational_bound(P, upper)
@@ -341,11 +341,11 @@ def _fq_ball(x) -> arb:
 
 class FieldHessians:
     """Interval Hessians ∇²F_j over a box in ξ, for the components of ξ' = F(ξ) that are not linear
-    (compiled once, by the exact forward-mode rules of ``theory.balls``; the linear components'
+    (compiled once, by the exact forward-mode rules of ``interval.balls``; the linear components'
     Hessians are exactly 0 and are left out)."""
 
     def __init__(self, xi, F: sp.Matrix) -> None:
-        from nlverify.theory.balls import TaylorArbEvaluator
+        from nlverify.interval.balls import TaylorArbEvaluator
 
         self.xi, self.k = tuple(xi), len(xi)
         self.nonlinear = [j for j, f in enumerate(F) if not _is_linear(f, self.xi)]
@@ -428,7 +428,7 @@ class QuadraticPart:
     def __init__(self, hessians: FieldHessians, P: sp.Matrix, A: sp.Matrix) -> None:
         from flint import ctx
 
-        from nlverify.theory.balls import ball_matrix
+        from nlverify.interval.balls import ball_matrix
 
         self.hessians, self.k = hessians, hessians.k
         self.P = sp.Matrix(P)
@@ -602,10 +602,10 @@ def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProo
 
     First the quadratic-part bound (``QuadraticPart``: κV against a Lagrange remainder, one interval
     Hessian per field component, no subdivision), with weights chosen for it; when it does not
-    reach the region's level, the box cover of ``certify.smooth`` (interval Hessian of −V' near 0,
+    reach the region's level, the box cover of ``theory.regions.smooth_las`` (interval Hessian of −V' near 0,
     lower bounds of −V' elsewhere) with weights chosen for that, within ``budget``.
     """
-    from nlverify.certify.smooth import _Prover
+    from nlverify.theory.regions.smooth_las import _Prover
 
     steps: list[Step] = []
     el = model.plant.structure
@@ -768,7 +768,7 @@ def uub_system(model: Model, drop_compensation: bool) -> UUBSystem:
         # the loop of the spec adds u*; the article's law does not: −B u* is a constant input
         vec = B * u_star
         delta0 = -sp.Matrix(vec)
-        from nlverify.theory.balls import ball_matrix
+        from nlverify.interval.balls import ball_matrix
 
         balls = ball_matrix(vec)
         const += sum((b[0] ** 2 for b in balls), arb(0)).sqrt()
@@ -864,8 +864,8 @@ def _arb_max(a: arb, b: arb) -> arb:
 def _kappa(A: sp.Matrix, P: sp.Matrix) -> arb | None:
     """κ > 0 with W − κP ≻ 0, W = −(AᵀP + PA) (A may have transcendental constants: arb balls,
     interval LDLᵀ); a float generalized eigenvalue proposes κ. None when no κ is proven."""
-    from nlverify.theory.balls import ball_matrix
-    from nlverify.theory.bounds import interval_positive_definite
+    from nlverify.interval.balls import ball_matrix
+    from nlverify.theory.euler_lagrange.bounds import interval_positive_definite
 
     Wb = ball_matrix(-(A.T * P + P * A))
     Pb = ball_matrix(P)
@@ -971,7 +971,7 @@ class _Annulus:
         # dependency problem of the quadratic part
         self.r_ev = ArbEvaluator(sp.expand(2 * (xi.T * P * (w.F0 - A * xi))[0]), self.xi)
         self.kappa = _kappa(A, P)
-        from nlverify.theory.balls import ball_matrix
+        from nlverify.interval.balls import ball_matrix
 
         self.W = ball_matrix(-(A.T * P + P * A))
         self.a_ev = ArbEvaluator(a, self.xi)
@@ -1227,7 +1227,7 @@ class EllipsoidUUB:
         from flint import ctx
         from scipy.optimize import fsolve
 
-        from nlverify.theory.balls import MatrixArbEvaluator, TaylorArbEvaluator, ball_matrix
+        from nlverify.interval.balls import MatrixArbEvaluator, TaylorArbEvaluator, ball_matrix
 
         xi = sys_.coords.xi
         self.sys, self.xi, self.k = sys_, xi, len(xi)

@@ -2,7 +2,7 @@
 
 Symmetry and skew-symmetry are symbolic identities proven by ``simplify(a − b) == 0`` (with the
 parameters kept symbolic, so they hold for every parameter value). Positive definiteness for
-all q comes from the sound lower bound d_m of ``theory.bounds`` (over one period of the angles,
+all q comes from the sound lower bound d_m of ``theory.euler_lagrange.bounds`` (over one period of the angles,
 or the declared ranges); it is refuted only by a point where a ball evaluation proves
 vᵀ D(q) v ≤ 0.
 """
@@ -18,10 +18,10 @@ from flint import arb
 
 from nlverify.model.system import as_sympy
 from nlverify.model.euler_lagrange import ELData, inertia_derivative
-from nlverify.spec.printer import format_matrix
-from nlverify.theory.balls import ArbEvaluator
-from nlverify.theory.bounds import Bound, bound_d_m
-from nlverify.theory.passivity import _nonzero_somewhere
+from nlverify.symbols.printer import format_matrix
+from nlverify.interval.balls import ArbEvaluator
+from nlverify.theory.euler_lagrange.bounds import Bound, bound_d_m
+from nlverify.theory.passivity.storage import _nonzero_somewhere
 
 __all__ = ["Check", "check_symmetric", "check_skew_symmetry", "check_positive_definite", "structure_checks"]
 
@@ -138,7 +138,7 @@ def _second_minimum(el: ELData, numeric: Callable, q_bar) -> list | None:
 
 
 def _hessian_positive_everywhere(el: ELData, numeric: Callable) -> Check:
-    from nlverify.theory.bounds import _eig_bound
+    from nlverify.theory.euler_lagrange.bounds import _eig_bound
 
     H = sp.Matrix(numeric(sp.hessian(el.V, el.q)))
     bound = _eig_bound("V''", H, el, "lower", 1e-3, 3000, "")
@@ -160,7 +160,7 @@ def free_el_hypotheses(el: ELData, numeric: Callable, q_bar) -> dict[str, object
     V with a critical point q̄ has q̄ as its unique global minimum, and a convex function with a
     bounded set of minimizers has bounded sublevel sets (V is proper).
     """
-    from nlverify.theory.passivity import _largest_delta, nonnegative
+    from nlverify.theory.passivity.storage import _largest_delta, nonnegative
 
     out: dict[str, object] = {}
     g_bar = [sp.simplify(numeric(e).xreplace(dict(zip(el.q, q_bar)))) for e in el.g]

@@ -22,11 +22,11 @@ from collections.abc import Mapping
 import sympy as sp
 
 from nlverify.model.system import Model
-from nlverify.spec.printer import format_expr
-from nlverify.theory.bounds import Bound
-from nlverify.theory.energy import Step, Template, _Loop, _quad, forces, time_derivative
-from nlverify.theory.exact import exact_rank
-from nlverify.theory.global_pid import GlobalProof, _identity, _norm_sq
+from nlverify.symbols.printer import format_expr
+from nlverify.theory.euler_lagrange.bounds import Bound
+from nlverify.theory.energy.templates import Step, Template, _Loop, _quad, forces, time_derivative
+from nlverify.exact.decide import exact_rank
+from nlverify.theory.energy.global_pid import GlobalProof, _identity, _norm_sq
 
 __all__ = ["BOUND_NAMES", "tomei_template", "prove_tomei"]
 
@@ -58,7 +58,7 @@ def tomei_template(model: Model) -> tuple[Template, sp.Matrix]:
 
 def prove_tomei(model: Model, bounds: Mapping[str, Bound], prop: str) -> GlobalProof:
     """Convergence (or GAS, ``prop``) of the adaptive PD loop from Tomei's V."""
-    from nlverify.theory.gain_conditions import _gains, _tomei_gamma
+    from nlverify.theory.gains.conditions import _gains, _tomei_gamma
 
     L = _Loop(model)
     steps: list[Step] = []

@@ -27,7 +27,7 @@ from flint import arb
 
 from nlverify.model.system import as_sympy
 from nlverify.model.euler_lagrange import ELData, christoffel
-from nlverify.theory.balls import ArbEvaluator, Unsupported
+from nlverify.interval.balls import ArbEvaluator, Unsupported
 
 __all__ = ["Bound", "Unbounded", "Unsupported", "ArbEvaluator", "configuration_domain", "el_bounds",
            "bound_d_m", "bound_d_M", "bound_k_c", "bound_k_g", "bound_k_v", "interval_positive_definite",
@@ -454,7 +454,7 @@ def gradient_jump_reason(V: sp.Expr) -> str | None:
     (no delta) in ∂²V/∂q²: for V = 5 sat(q) the Hessian is exactly 0 while g jumps by 5 at
     |q| = 1. A Lipschitz constant (k_g) or a convexity bound read off that Hessian is then false.
     (abs and sign differentiate to sign and DiracDelta, which the interval evaluators refuse.)"""
-    from nlverify.spec.expr import sat
+    from nlverify.symbols.parse import sat
 
     if as_sympy(V).has(sat, sp.Piecewise):
         return ("the potential contains sat(.): its gradient may jump where the saturation switches, and the "

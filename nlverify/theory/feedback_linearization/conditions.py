@@ -37,19 +37,19 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nlverify.theory.affine_system import AffineSystem, equilibrium_input, exact_constant, jacobian_at_x0
-from nlverify.theory.distributions import Level, controllability_indices, distributions
-from nlverify.theory.exact import exact_rank
-from nlverify.theory.lie import is_constant_field, iterated_lie_derivatives, lie_derivative, lie_derivative_row, tidy
-from nlverify.theory.linearizing_output import construct_output, linearizing_outputs
-from nlverify.theory.relative_degree import (
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem, equilibrium_input, exact_constant, jacobian_at_x0
+from nlverify.theory.feedback_linearization.distributions import Level, controllability_indices, distributions
+from nlverify.exact.decide import exact_rank
+from nlverify.theory.feedback_linearization.lie import is_constant_field, iterated_lie_derivatives, lie_derivative, lie_derivative_row, tidy
+from nlverify.theory.feedback_linearization.linearizing_output import construct_output, linearizing_outputs
+from nlverify.theory.feedback_linearization.relative_degree import (
     IOLinearization,
     RelativeDegree,
     decoupling_law,
     io_linearization,
     relative_degree,
 )
-from nlverify.theory.zero_test import ZeroTester, prove_identities
+from nlverify.theory.feedback_linearization.zero_test import ZeroTester, prove_identities
 
 __all__ = [
     "AffineSystem",

@@ -25,7 +25,7 @@ import sympy as sp
 
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model, as_sympy
-from nlverify.spec.printer import format_expr, format_matrix
+from nlverify.symbols.printer import format_expr, format_matrix
 
 __all__ = ["PassivityResult", "exact_psd", "nonnegative", "el_passivity", "affine_passivity", "lti_passivity"]
 
@@ -227,7 +227,7 @@ def affine_passivity(model: Model, storage: sp.Expr, prop: str, delta: sp.Ration
 
 def _nonzero_somewhere(M: sp.MatrixBase, states) -> bool:
     """Proof that M is not identically zero: an exact nonzero value at some rational point."""
-    from nlverify.theory.exact import decide_zero
+    from nlverify.exact.decide import decide_zero
 
     for k in range(1, 6):
         point = {x: sp.Rational(k * (i + 2), 7 + i) for i, x in enumerate(states)}

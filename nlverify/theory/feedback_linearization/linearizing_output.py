@@ -16,12 +16,12 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from nlverify.theory.affine_system import AffineSystem, jacobian_at_x0
-from nlverify.theory.distributions import Distributions, ReducedBasis, controllability_indices, pivot_cost
-from nlverify.theory.exact import exact_rank
-from nlverify.theory.lie import iterated_lie_derivatives, tidy
-from nlverify.theory.relative_degree import io_linearization
-from nlverify.theory.zero_test import ZeroTester, decide_constant
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem, jacobian_at_x0
+from nlverify.theory.feedback_linearization.distributions import Distributions, ReducedBasis, controllability_indices, pivot_cost
+from nlverify.exact.decide import exact_rank
+from nlverify.theory.feedback_linearization.lie import iterated_lie_derivatives, tidy
+from nlverify.theory.feedback_linearization.relative_degree import io_linearization
+from nlverify.theory.feedback_linearization.zero_test import ZeroTester, decide_constant
 
 __all__ = ["construct_output", "linearizing_outputs"]
 

@@ -15,7 +15,7 @@ has (P1: Ḋ = C + Cᵀ; the ζ terms cancel exactly — the reason for t = ε/�
 That identity is not assumed: it is proven on the spec's loop (a symbolic identity in which
 ‖q̃‖, sat(·) and sat' are free symbols).
 
-Bounds, with d_m, d_M, k_c, k_g of Eqs. (48)-(51) (sound, ``theory.bounds``), a = ‖h‖, r = ‖q̃‖,
+Bounds, with d_m, d_M, k_c, k_g of Eqs. (48)-(51) (sound, ``theory.euler_lagrange.bounds``), a = ‖h‖, r = ‖q̃‖,
 λ = λ_min(Kp'), λ_K = λ_min(sym K), ‖C(q, x)‖ ≤ k_c ‖x‖, ‖g(q) − g(q_d)‖ ≤ k_g r and
 V(q) − V(q_d) − q̃ᵀg(q_d) ≥ −½ k_g r²:
 - normalized: ‖∂h/∂q̃‖ = 1/(1 + r) ≤ 1, a ≤ min(1, r), hᵀKp'q̃ ≥ λ a r; so hᵀ(g − g_d + Kp'q̃) ≥ μ a²
@@ -50,11 +50,11 @@ import numpy as np
 import sympy as sp
 
 from nlverify.model.system import Model
-from nlverify.spec.expr import sat
-from nlverify.spec.printer import format_expr
-from nlverify.theory.bounds import Bound
-from nlverify.theory.energy import Step, Template, _Loop, _quad, _shift, _sym, _zero, forces, time_derivative
-from nlverify.theory.gain_conditions import _rational_eig_bound, exact_positive_definite
+from nlverify.symbols.parse import sat
+from nlverify.symbols.printer import format_expr
+from nlverify.theory.euler_lagrange.bounds import Bound
+from nlverify.theory.energy.templates import Step, Template, _Loop, _quad, _shift, _sym, _zero, forces, time_derivative
+from nlverify.theory.gains.conditions import _rational_eig_bound, exact_positive_definite
 
 __all__ = ["Constants", "Shape", "GlobalProof", "shape_of", "constants_from", "epsilon_star", "choose", "template",
            "prove_gas"]

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from nlverify.model.system import TIME, ClosedLoop, as_sympy, symbol
-from nlverify.theory.exact import decide_zero, routh_hurwitz
+from nlverify.exact.decide import decide_zero, routh_hurwitz
 
 __all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols", "first_singular"]
 
@@ -64,7 +64,7 @@ def first_singular(expr: sp.Expr, symbols, functions=SMOOTH_FUNCTIONS) -> str | 
     return None
 
 
-# ``sat`` is the spec parser's own function class (nlverify.spec.expr), known here by name only:
+# ``sat`` is the spec parser's own function class (nlverify.symbols.parse), known here by name only:
 # theory stays free of the spec layer
 _NAMED_OK = {DEFINED_FUNCTIONS: ("sat",)}
 

@@ -5,14 +5,14 @@ when ``certify.loop`` refuses the loop as not polynomial/rational (issue 3, sect
 
 1. e = X - X0 (X0 rational, F(X0) = 0 proven exactly); A = dF/dX(X0). P solves A~'P + PA~ = -I
    over QQ, A~ = A when A is rational, else a rational matrix within 1e-12 of A (cos(157/200) in a
-   robot arm's inertia); A~ must be Hurwitz (``theory.exact.routh_hurwitz``) and P > 0 by exact LDL'.
+   robot arm's inertia); A~ must be Hurwitz (``exact.decide.routh_hurwitz``) and P > 0 by exact LDL'.
    Nothing below assumes that P solves the equation for the true A.
 2. V = e'Pe. For ``{ ball = r }``: a rational mu with mu I - P >= 0 (exact LDL') gives
    ball(r) ⊆ {V <= c}, c = mu r^2. For ``{ box = ... }``: c = max of V over the box's vertices
    (exact; V is convex). For ``{ estimate = true }``: bisection on c.
 3. V' = 2 e'P F(X0 + e) < 0 on {V <= c} \\ {0}: the box hull |e_i| <= sqrt(c (P^-1)_ii) of the
    ellipsoid is covered by boxes. On a neighbourhood box N of 0 the interval Hessian of -V' is
-   proven > 0 (preconditioned Weyl bound, ``theory.bounds.matrix_min_eig_lower``); with -V'(0) = 0
+   proven > 0 (preconditioned Weyl bound, ``theory.euler_lagrange.bounds.matrix_min_eig_lower``); with -V'(0) = 0
    and grad = 0 (both from F(X0) = 0) this gives -V' > 0 on N \\ {0} by Taylor's formula along
    segments (N convex). Every other box either misses {V <= c} or has a lower bound of -V' > 0;
    lower bounds are the best of the natural interval extension, the mean-value form and the
@@ -21,7 +21,7 @@ when ``certify.loop`` refuses the loop as not polynomial/rational (issue 3, sect
    proposes mu, A~ and the preconditioner.
 
 -V' is compiled once, with its gradient and Hessian, into straight-line ball programs
-(``theory.balls.TaylorArbEvaluator``: exact forward-mode rules, no symbolic differentiation).
+(``interval.balls.TaylorArbEvaluator``: exact forward-mode rules, no symbolic differentiation).
 """
 
 from __future__ import annotations
@@ -36,15 +36,15 @@ import sympy as sp
 from flint import arb, arb_mat, ctx, fmpq
 
 from nlverify.budget import Budget
-from nlverify.certify.exact import ldl_factors
+from nlverify.exact.gram import ldl_factors
 from nlverify.interval.boxes import Region as Box
 from nlverify.interval.cover import Settle, cover
 from nlverify.model.system import Model, as_sympy
-from nlverify.spec.printer import format_expr
-from nlverify.theory.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
-from nlverify.theory.bounds import _up, matrix_min_eig_lower
-from nlverify.theory.exact import decide_zero, routh_hurwitz
-from nlverify.theory.linearized_certificate import _positive_definite, lyapunov_matrix
+from nlverify.symbols.printer import format_expr
+from nlverify.interval.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
+from nlverify.theory.euler_lagrange.bounds import _up, matrix_min_eig_lower
+from nlverify.exact.decide import decide_zero, routh_hurwitz
+from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite, lyapunov_matrix
 
 __all__ = ["SmoothProof", "prove_smooth_las"]
 

@@ -10,7 +10,7 @@ eigenvalue in floating point:
   computed by Gaussian elimination in the field QQ[s]/(p). All roots of an irreducible p are
   Galois conjugates and the matrix is rational, so the rank is the same at every root of p:
   one elimination decides it for all of them.
-- Kalman ranks are exact ranks over QQ (``theory.exact.exact_rank``).
+- Kalman ranks are exact ranks over QQ (``exact.decide.exact_rank``).
 - The separation principle is the polynomial identity
   det(sI - M13) = det(sI - A + BK) det(sI - A + LC), checked coefficient by coefficient, with
   M13 = [[A - BK, BK], [0, A - LC]] the composite matrix of Eq. (13).
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from nlverify.model.system import as_sympy
-from nlverify.theory.exact import decide_positive, decide_zero, exact_rank, hurwitz_coefficients
+from nlverify.exact.decide import decide_positive, decide_zero, exact_rank, hurwitz_coefficients
 
 __all__ = [
     "S",

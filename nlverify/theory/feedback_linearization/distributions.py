@@ -21,10 +21,10 @@ from dataclasses import dataclass, field, replace
 import sympy as sp
 
 from nlverify.model.system import as_sympy
-from nlverify.theory.affine_system import AffineSystem, exact_constant
-from nlverify.theory.exact import exact_rank
-from nlverify.theory.lie import is_constant_field, lie_bracket, tidy
-from nlverify.theory.zero_test import ZeroTester, _NoSeries, _TruncatedSeries, format_point
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant
+from nlverify.exact.decide import exact_rank
+from nlverify.theory.feedback_linearization.lie import is_constant_field, lie_bracket, tidy
+from nlverify.theory.feedback_linearization.zero_test import ZeroTester, _NoSeries, _TruncatedSeries, format_point
 
 __all__ = ["Level", "Distributions", "ReducedBasis", "ExpressionSwell", "distributions", "controllability_indices",
            "pivot_cost", "MAX_NODES"]

@@ -16,10 +16,10 @@ from functools import lru_cache
 
 import sympy as sp
 
-from nlverify.theory.affine_system import AffineSystem, exact_constant
-from nlverify.theory.exact import exact_rank
-from nlverify.theory.lie import is_constant_field, lie_derivative, lie_derivative_row, tidy
-from nlverify.theory.zero_test import ZeroTester, prove_identities
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant
+from nlverify.exact.decide import exact_rank
+from nlverify.theory.feedback_linearization.lie import is_constant_field, lie_derivative, lie_derivative_row, tidy
+from nlverify.theory.feedback_linearization.zero_test import ZeroTester, prove_identities
 
 __all__ = ["RelativeDegree", "IOLinearization", "relative_degree", "io_linearization", "decoupling_law"]
 

@@ -189,7 +189,7 @@ def routh_hurwitz(matrix: sp.MatrixBase) -> tuple[bool | None, str]:
     if not all(entry.is_Rational for entry in m):
         # Transcendental constants (cos(q_d) of a set-point) make exact Bareiss determinants very
         # slow; ball arithmetic decides the same signs rigorously, and falls through when unsure.
-        from nlverify.theory.balls import ball_routh_hurwitz
+        from nlverify.interval.balls import ball_routh_hurwitz
 
         quick = ball_routh_hurwitz(m)
         if quick is not None:

@@ -13,7 +13,7 @@ the integrator rows of Pe: −V' = −2eᵀP F_s − 2wᵀR ≥ −2eᵀP F_s �
     −V' ≥ g(e) := −2eᵀP F_s(e) − k (κ ‖ỹ‖² + ‖w‖² ‖ỹ‖² / κ).
 
 g is smooth, g(0) = 0, ∇g(0) = 0, and its Hessian at 0 is −(AᵀP + PA) − 2kκ Πᵀ BBᵀ Π (Π picks q̃),
-positive definite for κ small. So the interval prover of ``certify.smooth`` (Hessian > 0 near 0,
+positive definite for κ small. So the interval prover of ``theory.regions.smooth_las`` (Hessian > 0 near 0,
 lower bounds elsewhere) applies to g: g > 0 on {V ≤ c} \\ {0} gives −V' > 0 there, and {V ≤ c}
 (compact, invariant) is in the region of attraction. A float only proposes P and κ.
 """
@@ -31,9 +31,9 @@ from nlverify.interval.boxes import Region
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
 from nlverify.spec.el_controllers import build_controller
-from nlverify.spec.printer import format_expr
-from nlverify.theory.energy import Step
-from nlverify.theory.energy_regions import (RegionalProof, Refused, jacobian_at_zero, level_inside, quadratic_v,
+from nlverify.symbols.printer import format_expr
+from nlverify.theory.energy.templates import Step
+from nlverify.theory.regions.energy_regions import (RegionalProof, Refused, jacobian_at_zero, level_inside, quadratic_v,
                                             size_guard, whiten)
 
 __all__ = ["prove_normalized_pid"]
@@ -41,7 +41,7 @@ __all__ = ["prove_normalized_pid"]
 
 def _norm_bound(M: sp.Matrix) -> sp.Rational:
     """A rational k ≥ ‖M‖₂, proven: k² I − MᵀM ⪰ 0 by exact LDLᵀ (floats only propose k)."""
-    from nlverify.theory.gain_conditions import exact_positive_definite
+    from nlverify.theory.gains.conditions import exact_positive_definite
 
     G = M.T * M
     guess = float(np.linalg.norm(np.array(M.evalf(30), dtype=float), 2))
@@ -55,7 +55,7 @@ def _norm_bound(M: sp.Matrix) -> sp.Rational:
 def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> RegionalProof:
     """LAS on ``region`` through the smooth lower bound g of −V' (see above), within ``budget``
     (shared by the κ values tried)."""
-    from nlverify.certify.smooth import _Prover
+    from nlverify.theory.regions.smooth_las import _Prover
 
     steps: list[Step] = []
     control, plant = model.controller.structure, model.plant

@@ -15,9 +15,9 @@ from collections.abc import Callable, Iterable, Mapping
 import sympy as sp
 
 from nlverify.model.system import as_sympy
-from nlverify.spec.expr import sat
-from nlverify.spec.printer import format_expr
-from nlverify.theory.exact import decide_zero
+from nlverify.symbols.parse import sat
+from nlverify.symbols.printer import format_expr
+from nlverify.exact.decide import decide_zero
 
 __all__ = ["kink_at"]
 

@@ -1,0 +1,1 @@
+"""Exact rational decisions: zero tests, rank, LDLᵀ and positive definiteness, rounding, Gram identities."""
