@@ -27,7 +27,7 @@ from sympy.core.cache import clear_cache
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from nlverify.model.system import symbol  # noqa: E402
+from nlverify.symbols.names import symbol
 from nlverify.theory.feedback_linearization.lie import _lie_derivative  # noqa: E402
 from nlverify.theory.feedback_linearization.conditions import (  # noqa: E402
     AffineSystem,

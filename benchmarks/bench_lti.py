@@ -10,7 +10,7 @@ import time
 
 import sympy as sp
 
-from nlverify.exact.decide import routh_hurwitz
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.lti.decisions import kalman_controllable, pbh_stabilizable, separation
 
 

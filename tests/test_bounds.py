@@ -7,8 +7,9 @@ import sympy as sp
 from flint import arb
 
 from nlverify.model.euler_lagrange import el_plant
-from nlverify.model.system import symbol
-from nlverify.theory.euler_lagrange.bounds import bound_d_M, bound_d_m, bound_k_c, bound_k_g, bound_k_v, interval_positive_definite
+from nlverify.symbols.names import symbol
+from nlverify.theory.euler_lagrange.bounds import bound_d_M, bound_d_m, bound_k_c, bound_k_g, bound_k_v
+from nlverify.interval.matrix import interval_positive_definite
 
 q1, q2, dq1, dq2 = (symbol(n) for n in ("q1", "q2", "dq1", "dq2"))
 R = sp.Rational
@@ -112,8 +113,8 @@ def test_interval_ldl_refuses_an_indefinite_box():
 
 
 def test_ball_hurwitz_agrees_with_exact_and_defers_at_the_boundary():
-    from nlverify.interval.balls import ball_routh_hurwitz
-    from nlverify.exact.decide import routh_hurwitz
+    from nlverify.interval.hurwitz import ball_routh_hurwitz
+    from nlverify.interval.hurwitz import routh_hurwitz
 
     c = sp.cos(R(157, 200))
     stable = sp.Matrix([[0, 1], [-(2 + c), -c]])          # s^2 + c s + 2 + c, c > 0

@@ -10,7 +10,8 @@ from flint import fmpq
 
 from nlverify.certify.basis import gram_basis
 from nlverify.certify.conditions import Setup, build_program
-from nlverify.exact.gram import gram_identity, is_psd, project_gram
+from nlverify.exact.gram import gram_identity, project_gram
+from nlverify.exact.ldl import is_psd
 from nlverify.certify.loop import NotPolynomial, loop_from_field
 from nlverify.certify.program import CONST, SOSProgram, assemble
 
@@ -138,11 +139,11 @@ def test_joint_projection_over_blocks():
     assert total_x2 == 3 and out[1][0][1] + out[1][1][0] == 1 and out[1][1][1] == 1
 
 
-def test_scaled_dominance_proves_sdd_matrices_and_refuses_indefinite_ones():
-    from nlverify.exact.gram import _scaled_dominance
+def testscaled_diagonal_dominance_proves_sdd_matrices_and_refuses_indefinite_ones():
+    from nlverify.exact.ldl import scaled_diagonal_dominance
 
     # [[1, 2], [2, 5]] is PD (det 1) but not diagonally dominant; d = M(Q)^-1 1 = (7, 3) gives
     # 1*7 > 2*3 and 5*3 > 2*7, so D^-1 Q D is strictly dominant
-    assert _scaled_dominance(Q([[1, 2], [2, 5]]))
-    assert not _scaled_dominance(Q([[1, 2], [2, 3]]))   # det -1: indefinite
+    assert scaled_diagonal_dominance(Q([[1, 2], [2, 5]]))
+    assert not scaled_diagonal_dominance(Q([[1, 2], [2, 3]]))   # det -1: indefinite
     assert is_psd(Q([[4, 0, 0], [0, 0, 0], [0, 0, 1]]))[0]  # a zero row is dropped, not a failure

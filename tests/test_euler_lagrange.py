@@ -3,7 +3,7 @@
 import sympy as sp
 
 from nlverify.model.euler_lagrange import coriolis, el_plant, gravity, inertia_derivative, total_energy
-from nlverify.model.system import symbol
+from nlverify.symbols.names import symbol
 
 q1, q2, dq1, dq2, a1, a2, a3, b1, b2, g0 = (symbol(n) for n in
                                              "q1 q2 dq1 dq2 a1 a2 a3 b1 b2 g0".split())

@@ -2,7 +2,8 @@
 
 import sympy as sp
 
-from nlverify.exact.decide import decide_zero, exact_rank, routh_hurwitz
+from nlverify.exact.decide import decide_zero, exact_rank
+from nlverify.interval.hurwitz import routh_hurwitz
 
 
 def test_hurwitz_stable_second_order():

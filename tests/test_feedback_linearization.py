@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.model.system import symbol
+from nlverify.symbols.names import symbol
 from nlverify.pipeline import verify_spec
 from nlverify.results import Status
 from nlverify.spec.loader import load_spec

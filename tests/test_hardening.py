@@ -108,7 +108,7 @@ def test_exact_decisions_abstain_on_huge_constants_without_evaluating_them(const
     assert decide_zero(HUGE) is None and decide_zero(HUGE - 1) is None
     assert decide_positive(HUGE + 2) is None
     assert exact_rank(sp.Matrix([[HUGE, 1], [1, 1]])) is None
-    from nlverify.exact.decide import routh_hurwitz
+    from nlverify.interval.hurwitz import routh_hurwitz
 
     assert routh_hurwitz(sp.Matrix([[-HUGE - 2]]))[0] is None
     assert constant_bits["bits"] < 10_000  # sin(exp(exp(20))) itself would need ~7e8 bits of pi

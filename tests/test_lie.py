@@ -2,7 +2,7 @@
 
 import sympy as sp
 
-from nlverify.model.system import symbol
+from nlverify.symbols.names import symbol
 from nlverify.theory.feedback_linearization.lie import ad_sequence, lie_bracket, lie_derivative, lie_derivative_row
 
 x1, x2, x3, x4 = (symbol(f"x{i}") for i in range(1, 5))

@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.model.system import symbol
+from nlverify.symbols.names import symbol
 from nlverify.pipeline import verify_files
 from nlverify.symbols.parse import parse_expression
 from nlverify.spec.loader import load_spec

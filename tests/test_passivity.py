@@ -3,7 +3,7 @@
 import sympy as sp
 
 from nlverify.model.euler_lagrange import el_plant
-from nlverify.model.system import symbol
+from nlverify.symbols.names import symbol
 from nlverify.spec.loader import load_spec
 from nlverify.theory.passivity.storage import el_passivity, exact_psd, lti_passivity, nonnegative
 

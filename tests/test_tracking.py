@@ -16,7 +16,8 @@ import sympy as sp
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
-from nlverify.model.system import TIME, ClosedLoop, symbol
+from nlverify.symbols.names import TIME, symbol
+from nlverify.model.system import ClosedLoop
 from nlverify.pipeline import check_claim
 from nlverify.results import Status
 from nlverify.spec.loader import load_spec

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from nlverify.certify.conditions import Setup
-from nlverify.exact.gram import q
+from nlverify.exact.rational import q
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import poly_from_terms
 from nlverify.certify.verify import Candidate

@@ -30,7 +30,7 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.certify.basis import clique_cover, gram_basis, sparse_bases
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import frac_to_qq, lie_derivative, monomials_of_degree, poly_terms

@@ -16,7 +16,8 @@ import sympy as sp
 
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import lie_derivative, poly_from_terms, poly_to_expr, poly_terms
-from nlverify.exact.decide import decide_zero, routh_hurwitz
+from nlverify.exact.decide import decide_zero
+from nlverify.interval.hurwitz import routh_hurwitz
 
 __all__ = ["disprove", "counterexample"]
 

@@ -22,7 +22,7 @@ import math
 import sympy as sp
 from flint import fmpz_mpoly_ctx, fmpz_mpoly_vec
 
-from nlverify.exact.gram import ldl_factors
+from nlverify.exact.ldl import ldl_factors
 from nlverify.certify.poly import lie_derivative, poly_to_expr, to_fraction
 
 __all__ = ["invariance_argument"]

@@ -19,7 +19,8 @@ from fractions import Fraction
 import sympy as sp
 
 from nlverify.certify.poly import make_ring, poly_terms
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 
 __all__ = ["PolynomialLoop", "NotPolynomial", "polynomial_loop", "loop_from_field"]
 

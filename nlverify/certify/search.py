@@ -17,7 +17,9 @@ import numpy as np
 from flint import fmpq
 
 from nlverify.certify.conditions import Setup, build_program
-from nlverify.exact.gram import is_psd, project_affine, round_rational
+from nlverify.exact.ldl import is_psd
+from nlverify.exact.gram import project_affine
+from nlverify.exact.rational import round_rational
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.program import CONST, assemble
 from nlverify.certify.symmetry import describe, merge_blocks
@@ -55,9 +57,9 @@ def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
 
 
 def _reach(basis: np.ndarray) -> set:
-    from nlverify.exact.gram import _pairs
+    from nlverify.exact.gram import pair_exponents
 
-    return set(_pairs(basis)[0]) if len(basis) else set()
+    return set(pair_exponents(basis)[0]) if len(basis) else set()
 
 
 def _reduce(basis: np.ndarray, Q: np.ndarray, tol: float = 1e-7):

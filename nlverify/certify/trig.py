@@ -55,7 +55,7 @@ from fractions import Fraction
 import sympy as sp
 
 from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 
 __all__ = ["trig_loop", "Fact", "graph_facts", "lift_expr", "recast_text", "display_expr", "uses_recast",
            "describe_recast", "disprove_recast", "original_linearization", "quadratic_v"]

@@ -15,7 +15,9 @@ import numpy as np
 from flint import fmpq
 
 from nlverify.certify.conditions import Setup, build_program, positive_sums
-from nlverify.exact.gram import gram_polynomial, is_psd, project_grams, q
+from nlverify.exact.gram import gram_polynomial, project_grams
+from nlverify.exact.ldl import is_psd
+from nlverify.exact.rational import q
 from nlverify.certify.lasalle import invariance_argument
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.program import CONST

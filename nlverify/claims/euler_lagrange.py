@@ -19,7 +19,8 @@ import sympy as sp
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.euler_lagrange import ELData
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 from nlverify.spec.reader import TableReader
 from nlverify.theory.euler_lagrange.bounds import Bound, el_bounds
 from nlverify.theory.euler_lagrange.structure import structure_checks
@@ -324,7 +325,8 @@ def _storage_bounded_below(model: Model, storage) -> tuple[bool | None, str]:
         from flint import arb
 
         from nlverify.interval.balls import ArbEvaluator
-        from nlverify.theory.euler_lagrange.bounds import Unbounded, Unsupported, configuration_domain
+        from nlverify.theory.euler_lagrange.bounds import Unbounded, configuration_domain
+        from nlverify.interval.balls import Unsupported
 
         el = _el(model)
         pd = _inertia_positive_everywhere(model)

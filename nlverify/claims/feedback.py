@@ -12,7 +12,8 @@ from typing import Any
 import sympy as sp
 
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import Names, TableReader
 from nlverify.theory.feedback_linearization.conditions import (

@@ -25,7 +25,8 @@ from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import LTIData, Model
 from nlverify.symbols.printer import format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.exact.decide import is_tame, routh_hurwitz
+from nlverify.exact.decide import is_tame
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.lti.decisions import (
     Mode, PBHResult, charpoly, float_roots, kalman_controllable, kalman_observable, pbh_detectable,
     pbh_stabilizable, separation,

@@ -28,7 +28,8 @@ import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
-from nlverify.model.system import Model, symbol
+from nlverify.model.system import Model
+from nlverify.symbols.names import symbol
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["certify_spec", "CertifyResult"]

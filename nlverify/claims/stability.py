@@ -14,7 +14,7 @@ from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.symbols.printer import format_matrix
-from nlverify.exact.decide import routh_hurwitz
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.model.linearization import kink_at
 
 
@@ -67,9 +67,9 @@ def _tidy_constant(entry: sp.Expr) -> sp.Expr:
         return sp.simplify(entry) if not entry.is_number else entry
     if sp.count_ops(entry) <= _SIMPLIFY_OPS:
         return sp.simplify(entry)
-    from nlverify.exact.decide import _zero_as_rational_function
+    from nlverify.exact.decide import zero_as_rational_function
 
-    if _zero_as_rational_function(entry):
+    if zero_as_rational_function(entry):
         return sp.Integer(0)
     tidy = sp.cancel(entry)  # one fraction, polynomial in its transcendental constants: cheap
     return tidy if sp.count_ops(tidy) < sp.count_ops(entry) else entry

@@ -24,10 +24,11 @@ from typing import Any
 import sympy as sp
 
 from nlverify.claims.registry import Claim, ClaimKind, Finding, register
-from nlverify.model.system import TIME, Model
+from nlverify.symbols.names import TIME
+from nlverify.model.system import Model
 from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.exact.decide import routh_hurwitz
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.tracking.error_dynamics import DEFINED_FUNCTIONS, decay_rate, error_dynamics, error_symbols, first_singular
 
 __all__ = ["read_tracking_options", "check_tracking_error"]

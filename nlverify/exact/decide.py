@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 
-__all__ = ["decide_zero", "decide_positive", "exact_rank", "is_exact_number", "routh_hurwitz",
-           "hurwitz_coefficients", "is_tame"]
+__all__ = ["decide_zero", "decide_positive", "exact_rank", "is_exact_number", "hurwitz_coefficients", "is_tame",
+           "zero_as_rational_function"]
 
 _EVALF_DIGITS = 60
 
@@ -35,7 +35,7 @@ def decide_zero(value: sp.Basic) -> bool | None:
         raise ValueError(f"decide_zero needs a constant, got {_show(value)}")
     if value.is_Rational:
         return value == 0
-    if _zero_as_rational_function(value):  # pure algebra: safe before the tameness check
+    if zero_as_rational_function(value):  # pure algebra: safe before the tameness check
         return True
     # before any assumption query: sympy's own is_zero evaluates numerically, and on
     # sin(exp(exp(20))) that is a hang, not an answer
@@ -54,7 +54,7 @@ def decide_zero(value: sp.Basic) -> bool | None:
     return None
 
 
-def _zero_as_rational_function(value: sp.Basic) -> bool:
+def zero_as_rational_function(value: sp.Basic) -> bool:
     """Proves ``value == 0`` when it is zero as a rational function of its transcendental parts.
 
     Every non-rational building block (sin(157/200), sqrt(2), pi, ...) is replaced by a fresh
@@ -170,32 +170,6 @@ def exact_rank(matrix: sp.MatrixBase) -> int | None:
 
     rank = m.rank(iszerofunc=iszero, simplify=False)
     return None if undecided else rank
-
-
-def routh_hurwitz(matrix: sp.MatrixBase) -> tuple[bool | None, str]:
-    """Is the constant square ``matrix`` Hurwitz (every eigenvalue in Re s < 0)? And why.
-
-    Decided exactly from the characteristic polynomial by the Routh–Hurwitz criterion (Hurwitz
-    determinants all positive, with a positive leading coefficient): no eigenvalue is computed
-    in floating point, so an eigenvalue on or near the imaginary axis cannot be misjudged.
-    """
-    m = sp.Matrix(matrix)
-    if m.rows != m.cols:
-        raise ValueError("routh_hurwitz needs a square matrix")
-    if m.rows == 0:
-        return True, "empty matrix"
-    if not is_tame(m):
-        return None, "an entry has a sub-expression larger than 1e100, too large to evaluate safely"
-    if not all(entry.is_Rational for entry in m):
-        # Transcendental constants (cos(q_d) of a set-point) make exact Bareiss determinants very
-        # slow; ball arithmetic decides the same signs rigorously, and falls through when unsure.
-        from nlverify.interval.balls import ball_routh_hurwitz
-
-        quick = ball_routh_hurwitz(m)
-        if quick is not None:
-            verdict = "are all positive" if quick else "are not all positive"
-            return quick, f"the Hurwitz determinants of the characteristic polynomial {verdict} (arb ball arithmetic)"
-    return hurwitz_coefficients(m.charpoly().all_coeffs())  # leading first, monic
 
 
 def _show(expr: sp.Basic) -> str:

@@ -22,9 +22,9 @@ import sympy as sp
 from flint import arb, arb_mat, ctx
 
 from nlverify.budget import charge_operations
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 
-__all__ = ["ArbEvaluator", "TaylorArbEvaluator", "MatrixArbEvaluator", "Program", "Unsupported", "ball_routh_hurwitz", "ball_matrix",
+__all__ = ["ArbEvaluator", "TaylorArbEvaluator", "MatrixArbEvaluator", "Program", "Unsupported", "ball_matrix",
            "int_power"]
 
 
@@ -394,38 +394,6 @@ class MatrixArbEvaluator:
 def ball_matrix(matrix: sp.MatrixBase) -> list[list[arb]]:
     """A constant sympy matrix as balls (at the current precision)."""
     return MatrixArbEvaluator(matrix, (), cse=False)({})
-
-
-def ball_routh_hurwitz(matrix: sp.MatrixBase, prec: int = 320) -> bool | None:
-    """Is the constant matrix Hurwitz? Decided when every Hurwitz determinant of the
-    characteristic polynomial has a certain sign in ball arithmetic; None otherwise (or when an
-    entry cannot be evaluated), so the caller falls back to exact algebra."""
-    n = sp.Matrix(matrix).rows
-    if n == 0:
-        return True
-    old = ctx.prec
-    ctx.prec = prec
-    try:
-        try:
-            balls = ball_matrix(matrix)
-        except (Unsupported, KeyError):
-            return None
-        if not all(x.is_finite() for row in balls for x in row):
-            return None
-        coeffs = arb_mat(balls).charpoly().coeffs()[::-1]  # leading (monic) first
-
-        def coef(k: int):
-            return coeffs[k] if 0 <= k <= n else arb(0)
-
-        for k in range(1, n + 1):
-            minor = arb_mat([[coef(2 * (j + 1) - (i + 1)) for j in range(k)] for i in range(k)]).det()
-            if minor < 0:
-                return False
-            if not minor > 0:
-                return None
-        return True
-    finally:
-        ctx.prec = old
 
 
 class TaylorArbEvaluator:

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from nlverify.model.system import ClosedLoop, Controller, LTIData, Plant, symbol
+from nlverify.model.system import ClosedLoop, Controller, LTIData, Plant
+from nlverify.symbols.names import symbol
 
 __all__ = ["close_loop", "lti_gain_controller"]
 

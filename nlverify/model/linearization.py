@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.symbols.parse import sat
 from nlverify.symbols.printer import format_expr
 from nlverify.exact.decide import decide_zero

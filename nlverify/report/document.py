@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nlverify.model.system import TIME, Model
+from nlverify.symbols.names import TIME
+from nlverify.model.system import Model
 from nlverify.report.mathml import (equation_latex, equation_mathml, expr_latex, expr_mathml,
                                     symbol_latex, symbol_mathml)
 from nlverify.symbols.printer import format_expr

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from nlverify.model.system import TIME, ClosedLoop, Model, as_sympy
+from nlverify.symbols.names import TIME, as_sympy
+from nlverify.model.system import ClosedLoop, Model
 
 __all__ = ["VectorizedField", "compile_functions", "compile_field", "simulated_system", "TIME"]
 

@@ -43,7 +43,8 @@ from dataclasses import dataclass
 import sympy as sp
 
 from nlverify.model.euler_lagrange import ELData
-from nlverify.model.system import TIME, Controller, Plant
+from nlverify.symbols.names import TIME
+from nlverify.model.system import Controller, Plant
 from nlverify.symbols.parse import sat
 from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader

@@ -17,7 +17,8 @@ import sympy as sp
 from nlverify.claims.registry import Claim, lookup, names
 from nlverify.errors import SpecError
 from nlverify.model.closed_loop import close_loop, lti_gain_controller
-from nlverify.model.system import Design, Model, symbol
+from nlverify.model.system import Design, Model
+from nlverify.symbols.names import symbol
 from nlverify.spec.controllers import read_controller
 from nlverify.symbols.parse import RESERVED_NAMES
 from nlverify.spec.plants import read_plant

@@ -11,7 +11,8 @@ from collections.abc import Callable
 
 import sympy as sp
 
-from nlverify.model.system import LTIData, Plant, symbol
+from nlverify.model.system import LTIData, Plant
+from nlverify.symbols.names import symbol
 from nlverify.symbols.parse import RESERVED_NAMES
 from nlverify.spec.reader import Names, TableReader
 

@@ -21,7 +21,7 @@ from collections.abc import Mapping
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.errors import SpecError
 
 __all__ = [

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from sympy.printing.str import StrPrinter
 
 __all__ = ["format_expr", "format_matrix"]

@@ -37,13 +37,17 @@ from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
 from nlverify.interval.cover import Settle, cover
 from nlverify.model.euler_lagrange import ELData
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 from nlverify.proof import Step
 from nlverify.spec.el_controllers import ELControl
 from nlverify.symbols.printer import format_expr
 from nlverify.interval.balls import ArbEvaluator, Unsupported
-from nlverify.theory.euler_lagrange.bounds import (_balls, _down, _eig_bound, _lower, _minimize, interval_positive_definite,
-                                    matrix_min_eig_lower)
+from nlverify.interval.boxes import box_ball_map
+from nlverify.interval.outward import round_down, ball_lower
+from nlverify.theory.euler_lagrange.bounds import eigenvalue_bound
+from nlverify.interval.minimize import minimize
+from nlverify.interval.matrix import interval_positive_definite, matrix_min_eig_lower
 from nlverify.theory.gains.conditions import exact_positive_definite
 
 __all__ = ["ENERGY_KINDS", "STRICT_KINDS", "Template", "Step", "Region", "energy_template", "strict_template",
@@ -247,7 +251,8 @@ def time_derivative(model: Model, template: Template, tau: sp.Matrix) -> tuple[s
 
 # -- energy templates: GAS by identity + convexity + LaSalle ------------------------------------
 def _psd_rational(M: sp.Matrix) -> bool | None:
-    from nlverify.exact.gram import is_psd, q as fq
+    from nlverify.exact.ldl import is_psd
+    from nlverify.exact.rational import q as fq
 
     M = sp.Matrix(M)
     if not all(e.is_Rational for e in M) or M != M.T:
@@ -274,7 +279,7 @@ def _strongly_convex(model: Model, U: sp.Expr) -> Step:
         return Step("shaped potential strongly convex", None,
                     f"the Hessian of U depends on {', '.join(ranged)}, which has a declared range: a bound over "
                     "the range is not a bound for all q")
-    b = _eig_bound("Hessian of U", H, el, "lower", 1e-3, 3000, "")
+    b = eigenvalue_bound("Hessian of U", H, el, "lower", 1e-3, 3000, "")
     if b.value is None:
         return Step("shaped potential strongly convex", None, f"no sound bound: {b.reason}")
     if b.value > 0:
@@ -485,7 +490,7 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
     S = _preconditioner(H, e_vars)
 
     def hess_pd(box) -> bool:
-        balls = _balls(box, e_vars)
+        balls = box_ball_map(box, e_vars)
         M = arb_mat([[h(balls) for h in row] for row in H_ev])
         if S is not None:
             M = S.transpose() * M * S
@@ -520,7 +525,7 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
         def positive(box):
             if region.outside(box) or reg.inside(box):
                 return Settle.DONE
-            if f_ev(_balls(box, e_vars)) > 0:
+            if f_ev(box_ball_map(box, e_vars)) > 0:
                 return Settle.DONE
             return Settle.STUCK if max(hi - lo for lo, hi in box) < 1e-4 * max(region.size) else Settle.SPLIT
 
@@ -560,7 +565,7 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
         steps.append(Step("sublevel set inside the region", None,
                           f"the sound lower bound of W on the region's boundary is {level:.4g}, not positive"))
         return StrictProof(None, tuple(steps), boxes=total)
-    c = _down(level * (1 - 1e-6))
+    c = round_down(level * (1 - 1e-6))
     steps.append(Step("sublevel set inside the region", True,
                       f"W = min_z V >= {level:.6g} on the boundary of the region ({how}), so the "
                       f"component of {{V <= {c:.6g}}} containing the equilibrium stays inside it and is compact"))
@@ -615,7 +620,7 @@ def _convex_level(W: sp.Expr, e_vars, region: Region, budget: Budget) -> tuple[f
     def classify(box):
         if region.outside(box):
             return Settle.DONE
-        M = S.transpose() * arb_mat([[h(_balls(box, e_vars)) for h in row] for row in H_ev]) * S
+        M = S.transpose() * arb_mat([[h(box_ball_map(box, e_vars)) for h in row] for row in H_ev]) * S
         lb = matrix_min_eig_lower([[M[i, j] for j in range(k)] for i in range(k)])
         if lb > 0:
             worst[0] = min(worst[0], lb)
@@ -632,7 +637,7 @@ def _convex_level(W: sp.Expr, e_vars, region: Region, budget: Budget) -> tuple[f
     if not lam > 0:
         return -math.inf, count
     rho = region.size[0] if region.kind == "ball" else min(region.size)
-    return _down(float((arb(worst[0]) * arb(lam) * arb(rho) ** 2 / 2).lower())), count
+    return round_down(float((arb(worst[0]) * arb(lam) * arb(rho) ** 2 / 2).lower())), count
 
 
 def linear_zone(model: Model, region: Region) -> tuple[bool, str]:
@@ -657,7 +662,7 @@ def _boundary_min(W_ev: ArbEvaluator, e_vars, region: Region) -> tuple[float, in
             for sign in (-1, 1):
                 h = sign * region.size[i]
                 dom = {v: ((-x, x) if j != i else (h, h)) for j, (v, x) in enumerate(zip(e_vars, region.size))}
-                lb, _, count = _minimize(dom, lambda vals: _lower(W_ev(vals)),
+                lb, _, count = minimize(dom, lambda vals: ball_lower(W_ev(vals)),
                                          lambda vals: float(W_ev(vals).mid()), 1e-2, 1500)
                 best, total = min(best, lb), total + count
         return best, total
@@ -668,7 +673,7 @@ def _boundary_min(W_ev: ArbEvaluator, e_vars, region: Region) -> tuple[float, in
         box = [(float(b.lower()), float(b.upper())) for b in (vals[v] for v in e_vars)]
         if region.outside(box) or region.inside(box):
             return math.inf
-        return _lower(W_ev(vals))
+        return ball_lower(W_ev(vals))
 
     def point(vals):
         c = np.array([float(vals[v].mid()) for v in e_vars])
@@ -678,7 +683,7 @@ def _boundary_min(W_ev: ArbEvaluator, e_vars, region: Region) -> tuple[float, in
         c = c * (r / nrm)
         return float(W_ev({v: arb(x) for v, x in zip(e_vars, c)}).mid())
 
-    lb, _, count = _minimize(dom, lower, point, 1e-2, 3000)
+    lb, _, count = minimize(dom, lower, point, 1e-2, 3000)
     return lb, count
 
 

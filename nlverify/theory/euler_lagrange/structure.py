@@ -16,7 +16,7 @@ import numpy as np
 import sympy as sp
 from flint import arb
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.model.euler_lagrange import ELData, inertia_derivative
 from nlverify.symbols.printer import format_matrix
 from nlverify.interval.balls import ArbEvaluator
@@ -138,10 +138,10 @@ def _second_minimum(el: ELData, numeric: Callable, q_bar) -> list | None:
 
 
 def _hessian_positive_everywhere(el: ELData, numeric: Callable) -> Check:
-    from nlverify.theory.euler_lagrange.bounds import _eig_bound
+    from nlverify.theory.euler_lagrange.bounds import eigenvalue_bound
 
     H = sp.Matrix(numeric(sp.hessian(el.V, el.q)))
-    bound = _eig_bound("V''", H, el, "lower", 1e-3, 3000, "")
+    bound = eigenvalue_bound("V''", H, el, "lower", 1e-3, 3000, "")
     if bound.value is not None and bound.value > 0:
         return Check("V_strictly_convex", True, f"d2V/dq2 >= {bound.value:.6g} I for all q (sound interval bound)")
     # symbolic route: leading principal minors positive for all real q (term by term)

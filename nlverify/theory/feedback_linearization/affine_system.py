@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 
 __all__ = ["AffineSystem", "equilibrium_input", "exact_constant", "jacobian_at_x0", "NON_SMOOTH"]
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant
 from nlverify.exact.decide import exact_rank
 from nlverify.theory.feedback_linearization.lie import is_constant_field, lie_bracket, tidy

@@ -21,7 +21,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 
 __all__ = [
     "tidy",

@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import sympy as sp
 from flint import fmpq
 
-from nlverify.model.system import as_sympy
-from nlverify.exact.gram import ldl_factors
+from nlverify.symbols.names import as_sympy
+from nlverify.exact.ldl import ldl_factors
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant, jacobian_at_x0
-from nlverify.exact.decide import routh_hurwitz
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.feedback_linearization.conditions import feedback_linearization
 from nlverify.theory.feedback_linearization.lie import tidy
 from nlverify.theory.feedback_linearization.zero_test import ZeroTester, decide_constant

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem
 from nlverify.exact.decide import decide_zero
 from nlverify.theory.feedback_linearization.lie import tidy

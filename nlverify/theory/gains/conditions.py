@@ -47,9 +47,9 @@ from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
 from nlverify.spec.el_controllers import ELControl, build_controller
 from nlverify.symbols.printer import format_matrix
-from nlverify.interval.balls import ball_routh_hurwitz
-from nlverify.theory.euler_lagrange.bounds import Bound, _eig_bound
-from nlverify.exact.decide import routh_hurwitz
+from nlverify.interval.hurwitz import ball_routh_hurwitz
+from nlverify.theory.euler_lagrange.bounds import Bound, eigenvalue_bound
+from nlverify.interval.hurwitz import routh_hurwitz
 
 __all__ = ["Condition", "GainReport", "evaluate_gain_conditions", "exact_positive_definite", "stability_ray"]
 
@@ -256,7 +256,7 @@ def _shaping_condition(model: Model, control: ELControl, el: ELData) -> Conditio
     Kp = sp.Matrix(model.numeric(control.gains["kp"]))
     H = model.numeric(sp.hessian(el.V, el.q)) + sp.Matrix(el.B) * ((Kp + Kp.T) / 2) * sp.Matrix(el.B).T
     H = sp.Matrix(model.numeric(H))
-    b = _eig_bound("shaped Hessian", H, el, "lower", 1e-3, 3000, "")
+    b = eigenvalue_bound("shaped Hessian", H, el, "lower", 1e-3, 3000, "")
     if b.value is None:
         return Condition(name, None, f"{name}: {b.reason}", role="hypothesis")
     if b.value > 0:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.exact.decide import decide_positive, decide_zero, exact_rank, hurwitz_coefficients
 
 __all__ = [

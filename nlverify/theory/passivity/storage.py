@@ -24,7 +24,8 @@ import sympy as sp
 
 
 from nlverify.model.euler_lagrange import ELData
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr, format_matrix
 
 __all__ = ["PassivityResult", "exact_psd", "nonnegative", "el_passivity", "affine_passivity", "lti_passivity"]

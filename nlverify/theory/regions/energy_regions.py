@@ -47,12 +47,16 @@ from flint import arb, arb_mat, fmpq
 from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
 from nlverify.interval.cover import Settle, cover
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr
 from nlverify.interval.balls import ArbEvaluator, Unsupported
-from nlverify.theory.euler_lagrange.bounds import _balls, _down, _up, interval_positive_definite
+from nlverify.interval.boxes import box_ball_map
+from nlverify.interval.outward import round_down, round_up
+from nlverify.interval.matrix import interval_positive_definite
 from nlverify.theory.energy.templates import Step
-from nlverify.exact.decide import decide_zero, routh_hurwitz
+from nlverify.exact.decide import decide_zero
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite
 
 __all__ = ["REGION_KINDS", "Coordinates", "EllipsoidUUB", "QuadraticV", "RegionalProof", "UUBProof", "article_coordinates",
@@ -403,7 +407,7 @@ def dominating_matrix(H) -> tuple[list, str | None]:
     for sign in (1, -1):
         if not interval_positive_definite([[Qa[a][b] - sign * mid_b[a][b] for b in range(k)] for a in range(k)]):
             return [], "|Hm| -+ Hm > 0 could not be proven"
-    rows = [_up(float(sum((arb(H[a][b].rad()) for b in range(k)), arb(0)).upper())) for a in range(k)]
+    rows = [round_up(float(sum((arb(H[a][b].rad()) for b in range(k)), arb(0)).upper())) for a in range(k)]
     return [[Qa[a][b] + (arb(rows[a]) if a == b else arb(0)) for b in range(k)] for a in range(k)], None
 
 
@@ -442,7 +446,7 @@ class QuadraticPart:
         self.Wf = np.array([[float(x.mid()) for x in row] for row in self.W])
 
     def hull(self, c: sp.Rational) -> tuple[float, ...]:
-        return tuple(_up(float((_fq_ball(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
+        return tuple(round_up(float((_fq_ball(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
 
     def prove(self, c: sp.Rational) -> QuadraticPartProof:
         from flint import ctx
@@ -593,7 +597,7 @@ def _sublevel_step(region: Region, c: sp.Rational, names) -> Step:
 def _hull_text(c: sp.Rational, P: sp.Matrix, names) -> str:
     """The per-coordinate extent of {V <= c}: |x_i| <= √(c (P⁻¹)_ii) (rounded up)."""
     Pinv = sp.Matrix(P).inv()
-    return ", ".join(f"|{nm}| <= {_up(float(_fq_ball(c * Pinv[i, i]).sqrt().upper())):.4g}"
+    return ", ".join(f"|{nm}| <= {round_up(float(_fq_ball(c * Pinv[i, i]).sqrt().upper())):.4g}"
                      for i, nm in enumerate(names))
 
 
@@ -865,7 +869,7 @@ def _kappa(A: sp.Matrix, P: sp.Matrix) -> arb | None:
     """κ > 0 with W − κP ≻ 0, W = −(AᵀP + PA) (A may have transcendental constants: arb balls,
     interval LDLᵀ); a float generalized eigenvalue proposes κ. None when no κ is proven."""
     from nlverify.interval.balls import ball_matrix
-    from nlverify.theory.euler_lagrange.bounds import interval_positive_definite
+    from nlverify.interval.matrix import interval_positive_definite
 
     Wb = ball_matrix(-(A.T * P + P * A))
     Pb = ball_matrix(P)
@@ -992,7 +996,7 @@ class _Annulus:
         return self.budget.exhausted() is not None
 
     def hull(self, c: sp.Rational) -> tuple[float, ...]:
-        return tuple(_up(math.sqrt(float(c * self.Pinv[i, i])) * (1 + 1e-9)) for i in range(self.k))
+        return tuple(round_up(math.sqrt(float(c * self.Pinv[i, i])) * (1 + 1e-9)) for i in range(self.k))
 
     def _delta(self, balls) -> arb:
         d = self.delta_const
@@ -1042,11 +1046,11 @@ class _Annulus:
         best = [math.inf]
 
         def classify(box):
-            balls = _balls(box, self.xi)
+            balls = box_ball_map(box, self.xi)
             Vb = self.V_ev(balls)
             if Vb < lo_c or Vb > hi_c:
                 return Settle.DONE  # inside {V < c1} or outside {V <= c2}
-            low = arb(max(_down(float(Vb.lower())), 0.0))
+            low = arb(max(round_down(float(Vb.lower())), 0.0))
             m = self.margin(balls, lo_c if not low > lo_c else low)
             if m > 0:
                 best[0] = min(best[0], float(m.lower()))
@@ -1061,7 +1065,7 @@ class _Annulus:
                    else f"interval bounds could not show V' < 0 on {{{c1} <= V <= {c2}}} ({count} boxes)")
             return False, why, 0.0
         return True, (f"V' <= -a + 2|h| Delta < 0 on {{{c1} <= V <= {c2}}}: arb lower bound of the margin "
-                      f">= {_down(best[0]):.4g} on every box meeting the annulus ({count} boxes)"), _down(best[0])
+                      f">= {round_down(best[0]):.4g} on every box meeting the annulus ({count} boxes)"), round_down(best[0])
 
 
 def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budget: Budget) -> UUBProof:
@@ -1136,7 +1140,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budg
         return UUBProof(None, tuple(steps), boxes=ann.boxes, evidence=evidence)
     c1, why, decay = best
     steps.append(Step("V' < 0 on the annulus {c1 <= V <= c2}", True, why))
-    eta = _up(float((arb(_fq(c1).p) / arb(_fq(c1).q) / (arb(_fq(Q.mu_min).p) / arb(_fq(Q.mu_min).q))).sqrt().upper()))
+    eta = round_up(float((arb(_fq(c1).p) / arb(_fq(c1).q) / (arb(_fq(Q.mu_min).p) / arb(_fq(Q.mu_min).q))).sqrt().upper()))
     steps.append(Step("ultimate bound", True,
                       f"{{V <= {c1}}} ⊆ {{|x| <= {eta:.6g}}} (lambda_min(P) >= {Q.mu_min}, exact LDL'); "
                       f"|x(0)| <= {float(r0):g} gives V(x(0)) <= {c2} (lambda_max(P) <= {Q.mu_max}); "
@@ -1146,7 +1150,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budg
     comp = []
     for i, nm in enumerate(names):
         v = arb(_fq(c1 * Pinv[i, i]).p) / arb(_fq(c1 * Pinv[i, i]).q)
-        comp.append(f"|{nm}| <= {_up(float(v.sqrt().upper())):.4g}")
+        comp.append(f"|{nm}| <= {round_up(float(v.sqrt().upper())):.4g}")
     evidence["ultimate_box"] = ", ".join(comp)
     evidence.update({"c1": str(c1), "c2": str(c2), "eta": eta, "initial_radius": float(r0),
                      "t1_bound": float(c2 - c1) / decay, "decay_rate": decay,
@@ -1163,7 +1167,7 @@ def _ball(x) -> arb:
 
 
 def _upper_float(x: arb) -> float:
-    return _up(float(x.upper()))
+    return round_up(float(x.upper()))
 
 
 def _gershgorin_upper(X) -> arb:
@@ -1321,7 +1325,7 @@ class EllipsoidUUB:
         # |2 (p_j'y) y_b| rho_jb <= rho_jb (t (p_j'y)^2 + y_b^2 / t), p_j = P e_j, t balanced in P's metric
         for j in range(k):
             for bb in range(k):
-                rad = arb(_up(float(J[j][bb].rad())) + _up(abs(float(J[j][bb].mid()) - float(Jm[j][bb].mid()))))
+                rad = arb(round_up(float(J[j][bb].rad())) + round_up(abs(float(J[j][bb].mid()) - float(Jm[j][bb].mid()))))
                 if float(rad.upper()) == 0:
                     continue
                 t = arb(math.sqrt(max(float(Pinv[bb][bb].mid()), 1e-300) / max(float(Pb[j][j].mid()), 1e-300)))
@@ -1395,9 +1399,9 @@ class EllipsoidUUB:
                                   f"(kappa = {float(kappa.mid()):.4g}, 2 sigma k_f2 rho = "
                                   f"{float((2 * sigma * kf2 * rho).mid()):.4g})", c2=float(c2))
         if tau_f > 0:
-            const, lin = d * d / tau, r_P + sigma * kf2 * arb(_up(self.dq_center))
+            const, lin = d * d / tau, r_P + sigma * kf2 * arb(round_up(self.dq_center))
         else:  # no load term in M: Cauchy-Schwarz, 2 d |G'Py| <= 2 d sigma sqrt(V)
-            const, lin = arb(0), r_P + sigma * (d + kf2 * arb(_up(self.dq_center)))
+            const, lin = arb(0), r_P + sigma * (d + kf2 * arb(round_up(self.dq_center)))
         # on {V <= c2}: -V' >= kappa_eff V - const - 2 lin sqrt(c2) = kappa_eff (V - v*)
         v_star = (const + 2 * lin * c2b.sqrt()) / kappa_eff
         c1f = _upper_float((1 + _ball(self.EPS)) ** 2 * v_star)
@@ -1407,7 +1411,7 @@ class EllipsoidUUB:
             return EllipsoidBound(False, f"the ultimate level c1 = {c1f:.4g} is not below c2 = {float(c2):.4g}: the "
                                   "bounded inputs are too large for these gains on this ball", c1=c1f, c2=float(c2),
                                   kappa=float(kappa.mid()), kappa_eff=float(kappa_eff.lower()), b=float(v_star.upper()))
-        eta = _upper_float(arb(_up(math.sqrt(sum(float(c) ** 2 for c in self.center)) * (1 + 1e-12)))
+        eta = _upper_float(arb(round_up(math.sqrt(sum(float(c) ** 2 for c in self.center)) * (1 + 1e-12)))
                            + (c1b / mu_min).sqrt())
         # V - v* <= (V0 - v*) exp(-kappa_eff t): the time to reach c1 from c2
         t1 = _upper_float(((c2b - v_star) / (c1b - v_star)).log() / kappa_eff)
@@ -1552,7 +1556,7 @@ def _group_bounds(c1: sp.Rational, P: sp.Matrix, center, names) -> dict[str, flo
         idx = list(idx)
         top = max(sum(abs(Pinv[a, b]) for b in idx) for a in idx)
         c_norm = math.sqrt(sum(float(center[i]) ** 2 for i in idx))
-        out[label + ": " + ", ".join(names[i] for i in idx)] = _up(c_norm * (1 + 1e-12) + _up(
+        out[label + ": " + ", ".join(names[i] for i in idx)] = round_up(c_norm * (1 + 1e-12) + round_up(
             float(_fq_ball(c1 * top).sqrt().upper())))
     return out
 
@@ -1647,10 +1651,10 @@ def _prove_uub_ellipsoid(sys_: UUBSystem, r0: float) -> UUBProof:
         c1, c2 = bd.c1_exact, bd.c2_exact
         Pinv = sp.Matrix(Q.P).inv()
         for i in range(len(names)):
-            h = _up(float(_fq_ball(c1 * Pinv[i, i]).sqrt().upper()))
-            lo_box[i] = max(lo_box[i], _down(float(center[i]) - h))
-            hi_box[i] = min(hi_box[i], _up(float(center[i]) + h))
-        t1 = _up(t1 + bd.t1)
+            h = round_up(float(_fq_ball(c1 * Pinv[i, i]).sqrt().upper()))
+            lo_box[i] = max(lo_box[i], round_down(float(center[i]) - h))
+            hi_box[i] = min(hi_box[i], round_up(float(center[i]) + h))
+        t1 = round_up(t1 + bd.t1)
         label = f"stage {k + 1}: "
         if k == 0:
             steps.append(Step("V = (x - x*)'P(x - x*) positive definite", True,

@@ -36,14 +36,17 @@ import sympy as sp
 from flint import arb, arb_mat, ctx, fmpq
 
 from nlverify.budget import Budget
-from nlverify.exact.gram import ldl_factors
+from nlverify.exact.ldl import ldl_factors
 from nlverify.interval.boxes import Region as Box
 from nlverify.interval.cover import Settle, cover
-from nlverify.model.system import Model, as_sympy
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr
 from nlverify.interval.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
-from nlverify.theory.euler_lagrange.bounds import _up, matrix_min_eig_lower
-from nlverify.exact.decide import decide_zero, routh_hurwitz
+from nlverify.interval.outward import round_up
+from nlverify.interval.matrix import matrix_min_eig_lower
+from nlverify.exact.decide import decide_zero
+from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite, lyapunov_matrix
 
 __all__ = ["SmoothProof", "prove_smooth_las"]
@@ -259,7 +262,7 @@ class _Prover:
 
     def hull(self, c: sp.Rational) -> tuple[float, ...]:
         """Half-widths (rounded up) of the box hull of {e'Pe <= c}: max e_i = sqrt(c (P^-1)_ii)."""
-        return tuple(_up(float((arb(_fq(c * self.Pinv[i, i]).p) / arb(_fq(c * self.Pinv[i, i]).q)).sqrt().upper()))
+        return tuple(round_up(float((arb(_fq(c * self.Pinv[i, i]).p) / arb(_fq(c * self.Pinv[i, i]).q)).sqrt().upper()))
                      for i in range(self.k))
 
     def convex_box(self, hull) -> Box | None:

@@ -27,8 +27,10 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nlverify.model.system import TIME, ClosedLoop, as_sympy, symbol
-from nlverify.exact.decide import decide_zero, routh_hurwitz
+from nlverify.symbols.names import TIME, as_sympy, symbol
+from nlverify.model.system import ClosedLoop
+from nlverify.exact.decide import decide_zero
+from nlverify.interval.hurwitz import routh_hurwitz
 
 __all__ = ["ErrorDynamics", "error_dynamics", "decay_rate", "error_symbols", "first_singular"]
 
