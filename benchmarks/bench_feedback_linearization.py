@@ -73,7 +73,7 @@ def timed(fn):
 
 def example_1() -> None:
     from nlverify.pipeline import verify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = load_spec(ROOT / "specs" / "flexible-joint.toml")
     claim = [c_ for c_ in spec.claims if c_.kind == "feedback_linearizable"]

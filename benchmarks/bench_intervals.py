@@ -68,7 +68,7 @@ def measure(quick: bool) -> dict:
 
     from nlverify.certify.conditions import Region
     from nlverify.theory.regions.smooth_las import prove_smooth_las
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
     from nlverify.interval import balls
     from nlverify.theory.euler_lagrange.bounds import el_bounds
 

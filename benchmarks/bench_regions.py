@@ -31,7 +31,7 @@ CASES = [
 def whole(name: str, kind: str, size) -> dict:
     import inspect
 
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
     from nlverify.theory.regions import energy_regions as R
     from nlverify.theory.energy.templates import Region
 
@@ -52,7 +52,7 @@ def phases(name: str, kind: str, size) -> dict:
     import numpy as np
     import sympy as sp
 
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
     from nlverify.theory.regions import energy_regions as R
     from nlverify.theory.energy.templates import Region
 

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from nlverify.pipeline import check_claim
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 HERE = Path(__file__).resolve().parent

@@ -18,7 +18,7 @@ from pathlib import Path
 from scipy.optimize import brentq
 
 from nlverify.budget import Budget
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.regions import energy_regions as R
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ Run: PYTHONPATH=. python benchmarks/el_bounds.py specs/pelican-pid.toml [more sp
 import sys
 import time
 
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.euler_lagrange.bounds import el_bounds
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from nlverify.simulate import compile_field, integrate
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 SPEC = """
 [design]

@@ -12,7 +12,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from nlverify import __version__
+from nlverify.version import __version__
 from nlverify.results import ExitCode
 
 app = typer.Typer(
@@ -166,7 +166,7 @@ def certify(
     """
     from nlverify.claims.lyapunov import certify_spec
     from nlverify.errors import SpecError
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     failed = False
     for path in _spec_files(paths):

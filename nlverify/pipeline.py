@@ -13,14 +13,20 @@ from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from nlverify import __version__
-from nlverify.claims.registry import Claim, Finding, lookup
+from nlverify.version import __version__
+from nlverify.claims.registry import TABLE, Finding, lookup
+from nlverify.spec.loader import Claim
 from nlverify.errors import SpecError
 from nlverify.results import ClaimResult, DesignResult, Report, Status
-from nlverify.spec.loader import Spec, load_spec
+from nlverify.spec.loader import Spec, read_spec
 
-__all__ = ["status_of", "check_claim", "verify_spec", "verify_file", "verify_files", "collect_spec_files",
-           "ClaimTimeout"]
+__all__ = ["load_spec", "status_of", "check_claim", "verify_spec", "verify_file", "verify_files",
+           "collect_spec_files", "ClaimTimeout"]
+
+
+def load_spec(path: Path | str, display: str | None = None) -> Spec:
+    """Read and validate one spec file with every claim kind nlverify knows; ``SpecError`` on bad input."""
+    return read_spec(path, display, kinds=TABLE)
 
 
 class ClaimTimeout(BaseException):

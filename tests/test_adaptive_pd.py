@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 import hand_pelican as hp
 

@@ -15,7 +15,7 @@ import pytest
 
 from nlverify.errors import SpecError
 from nlverify.pipeline import verify_spec
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 HERE = Path(__file__).parent / "adversarial"
 NOT_PASS = ("fail", "inconclusive")

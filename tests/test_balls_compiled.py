@@ -308,7 +308,7 @@ def test_four_state_ball_holding_a_second_equilibrium_never_passes():
     # two uncoupled damped pendula: (pi, 0, 0, 0) is an equilibrium, inside the ball of radius 3.5
     from nlverify.certify.conditions import Region
     from nlverify.theory.regions.smooth_las import prove_smooth_las
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     text = ('[design]\nname = "twin"\n\n[plant]\nkind = "ode"\nstates = ["a", "va", "b", "vb"]\n'
             'f = ["va", "-sin(a) - va", "vb", "-sin(b) - vb"]\n\n[[claims]]\nid = "c"\nkind = "lyapunov"\n'

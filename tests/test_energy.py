@@ -9,7 +9,7 @@ import sympy as sp
 
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.energy import templates as E
 
 ROOT = Path(__file__).resolve().parents[1]

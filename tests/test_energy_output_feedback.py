@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.regions import energy_regions as R
 from nlverify.budget import Budget
 from nlverify.interval.boxes import Region

@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.regions import energy_regions as R
 
 ROOT = Path(__file__).resolve().parents[1]

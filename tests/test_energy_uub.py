@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.regions import energy_regions as R
 
 ROOT = Path(__file__).resolve().parents[1]

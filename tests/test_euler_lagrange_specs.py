@@ -5,7 +5,7 @@ import sympy as sp
 
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 BASE = """
 [design]

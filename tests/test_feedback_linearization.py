@@ -13,7 +13,7 @@ from nlverify.errors import SpecError
 from nlverify.symbols.names import symbol
 from nlverify.pipeline import verify_spec
 from nlverify.results import Status
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.feedback_linearization.conditions import (
     AffineSystem,
     feedback_linearization,
@@ -562,7 +562,7 @@ def test_euler_lagrange_plants_take_the_linearization_claims():
     import sympy as sp
 
     from nlverify.claims.registry import lookup
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = load_spec("specs/pelican-computed-torque.toml")
     claim = next(c for c in spec.claims if c.id == "io-linearizable")

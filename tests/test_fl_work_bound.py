@@ -9,7 +9,7 @@ import sympy as sp
 
 import nlverify.theory.feedback_linearization.distributions as dist
 from nlverify.pipeline import verify_spec
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem
 from nlverify.theory.feedback_linearization.lie import lie_bracket
 

@@ -8,7 +8,7 @@ from fractions import Fraction
 import sympy as sp
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 PENDULUM = """
 [design]

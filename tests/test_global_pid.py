@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.energy import global_pid as G
 
 import hand_pelican as hp

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nlverify.claims.registry import Claim, Finding
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import Finding
 from nlverify.pipeline import status_of
 from nlverify.report.json_report import render_json
 from nlverify.report.junit import render_junit
@@ -122,7 +123,7 @@ def test_huge_numbers_in_a_spec_are_refused_or_undecided(tmp_path):
         with pytest.raises(SpecError):
             parse_expression(text, {})
     # a huge value that only appears once a parameter is substituted: undecided, so a spec error
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = tmp_path / "s.toml"
     spec.write_text('[design]\nname = "h"\n[parameters]\np = 1e300\n[plant]\nkind = "ode"\n'

@@ -16,7 +16,7 @@ from nlverify.errors import SpecError
 from nlverify.symbols.names import symbol
 from nlverify.pipeline import verify_files
 from nlverify.symbols.parse import parse_expression
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem
 from nlverify.theory.feedback_linearization.linearized_certificate import (
     linearized_certificate,

@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.spec.source import _scan_lines, read_source
 
 BASE = """\

@@ -15,7 +15,7 @@ import sympy as sp
 
 from nlverify.pipeline import verify_file
 from nlverify.results import Status
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.lti.decisions import (
     S, charpoly, composite_matrix, kalman_controllable, pbh_detectable, pbh_stabilizable, rank_at_roots,
     separation, uncontrollable_charpoly,

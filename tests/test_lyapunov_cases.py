@@ -53,7 +53,7 @@ def _claim(spec: Path):
 
 def test_stored_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
     from nlverify.claims.lyapunov import certify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     folder = tmp_path / "d"
     shutil.copytree(ROOT / "specs", folder, ignore=shutil.ignore_patterns("negative"))
@@ -105,7 +105,7 @@ def test_certificate_paths_must_stay_inside_the_spec_folder(tmp_path, path):
 
 def test_a_local_certificate_cannot_be_passed_off_as_global(tmp_path):
     from nlverify.claims.lyapunov import certify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = tmp_path / "v.toml"
     spec.write_text((ROOT / "specs" / "vanderpol-reverse-lyapunov.toml").read_text())

@@ -170,7 +170,7 @@ def test_correlative_sparsity_certifies_the_chain_and_its_file_rechecks(tmp_path
     path = spec(tmp_path, states, ", ".join(f), 'property = "GAS"\nmethod = "sos"\ndegree = 4\n'
                 'sparsity = "correlative"\ncertificate = "chain.json"\n')
     from nlverify.claims.lyapunov import certify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     assert [r.ok for r in certify_spec(load_spec(path))] == [True]
     data = json.loads((tmp_path / "chain.json").read_text())

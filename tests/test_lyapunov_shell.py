@@ -88,7 +88,7 @@ def test_a_ball_beyond_the_limit_cycle_never_passes(tmp_path):
 
 def test_stored_shell_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
     from nlverify.claims.lyapunov import certify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     path, _ = _claims(tmp_path, ("ball", "sos", 'degree = 4\nregion = { ball = 1.15 }\n'
                                  'certificate = "certificates/vdp-shell.json"'))

@@ -134,7 +134,7 @@ def test_irrational_jacobian_that_is_not_hurwitz_does_not_pass(tmp_path):
 def test_work_budget_gives_inconclusive_not_pass():
     from nlverify.certify.conditions import Region
     from nlverify.theory.regions.smooth_las import prove_smooth_las
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     model = load_spec(ROOT / "specs" / "pendulum-pd.toml").model
     # the proof needs 57 boxes and about 30 000 interval operations: either budget can stop it

@@ -7,7 +7,7 @@ import numpy as np
 import sympy as sp
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 SPEC = "specs/pendulum-pid-normalized.toml"
 
@@ -26,7 +26,7 @@ def test_the_loop_is_its_smooth_part_plus_a_quadratic_remainder():
     # eps ki y |y| / (1 + |y|), at most eps ki y^2 in size
     model = load_spec(SPEC).model
     from nlverify.model.closed_loop import close_loop
-    from nlverify.spec.el_controllers import build_controller
+    from nlverify.model.el_control import build_controller
 
     loop = model.closed_loop
     smooth = close_loop(model.plant, build_controller(model.plant, model.controller.structure, linear=True))

@@ -4,7 +4,7 @@ import sympy as sp
 
 from nlverify.model.euler_lagrange import el_plant
 from nlverify.symbols.names import symbol
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.passivity.storage import el_passivity, exact_psd, lti_passivity, nonnegative
 
 R = sp.Rational

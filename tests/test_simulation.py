@@ -14,7 +14,7 @@ from nlverify.errors import SpecError
 from nlverify.pipeline import verify_file
 from nlverify.results import Status
 from nlverify.simulate import compile_field, integrate
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 

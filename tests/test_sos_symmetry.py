@@ -379,7 +379,7 @@ def test_spec_evidence_certify_and_recheck_with_symmetry(tmp_path):
 
     from nlverify.claims.lyapunov import certify_spec
     from nlverify.pipeline import verify_files
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = tmp_path / "chain.toml"
     spec.write_text(SPEC)

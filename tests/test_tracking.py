@@ -20,7 +20,7 @@ from nlverify.symbols.names import TIME, symbol
 from nlverify.model.system import ClosedLoop
 from nlverify.pipeline import check_claim
 from nlverify.results import Status
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 ROOT = Path(__file__).resolve().parents[1]

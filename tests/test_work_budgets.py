@@ -64,7 +64,7 @@ def test_budget_bound_claims_say_which_budget_ran_out():
 
 def test_time_budget_is_a_spec_error_that_names_the_work_budgets(tmp_path):
     from nlverify.errors import SpecError
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     text = (ROOT / "tests" / "specs" / "budget" / "pendulum-budget-bound.toml").read_text()
     spec = tmp_path / "old.toml"

@@ -31,7 +31,8 @@ import sympy as sp
 
 from nlverify.budget import Budget
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.symbols.parse import sat
 from nlverify.symbols.printer import format_expr
@@ -46,7 +47,7 @@ MAX_CANDIDATES = 2 * len(_DEFAULT_BALLS)
 
 
 def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
-    from nlverify.spec.el_controllers import ELControl
+    from nlverify.model.el_control import ELControl
     from nlverify.interval.boxes import Region
     from nlverify.theory.energy.templates import ENERGY_KINDS, STRICT_KINDS
 

@@ -17,7 +17,8 @@ from typing import Any
 import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
@@ -145,7 +146,7 @@ register(ClaimKind(
 def check_gain_conditions(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "the proposition's gain conditions (set-point regulation)")) is not None:
         return refused
-    from nlverify.spec.el_controllers import ELControl
+    from nlverify.model.el_control import ELControl
     from nlverify.theory.gains.conditions import evaluate_gain_conditions
 
     if model.controller is None or not isinstance(model.controller.structure, ELControl):

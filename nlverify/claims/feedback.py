@@ -11,7 +11,8 @@ from typing import Any
 
 import sympy as sp
 
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr, format_matrix

@@ -21,7 +21,8 @@ from typing import Any
 import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import LTIData, Model
 from nlverify.symbols.printer import format_matrix
 from nlverify.spec.reader import TableReader

@@ -27,7 +27,8 @@ from typing import Any
 import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.symbols.names import symbol
 from nlverify.spec.reader import Names, TableReader

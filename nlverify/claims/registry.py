@@ -22,21 +22,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from nlverify.model.system import Model
+from nlverify.spec.loader import Claim, ClaimKinds
 from nlverify.spec.reader import TableReader
 
-__all__ = ["Claim", "ClaimKind", "Finding", "HOMES", "register", "lookup", "names", "kinds"]
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One ``[[claims]]`` entry, validated: its id, kind, expectation and parsed options."""
-
-    id: str
-    kind: str
-    expect: Any
-    options: Mapping[str, Any]
-    key: str
-    line: int | None
+__all__ = ["ClaimKind", "Finding", "HOMES", "register", "lookup", "names", "kinds", "TABLE"]
 
 
 @dataclass(frozen=True)
@@ -134,3 +123,7 @@ def kinds() -> dict[str, ClaimKind]:
 def _load(module: str) -> None:
     """Import ``nlverify.claims.<module>`` once, so it registers its kinds."""
     importlib.import_module(f"nlverify.claims.{module}")
+
+
+#: The table the spec loader reads claims with (``pipeline.load_spec`` passes it).
+TABLE = ClaimKinds(lookup=lookup, names=names)

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.simulate.ensemble import integrate
 from nlverify.simulate.metrics import certificate_violation, distances, settling_times

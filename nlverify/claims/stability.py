@@ -11,7 +11,8 @@ import numpy as np
 import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.symbols.printer import format_matrix
 from nlverify.interval.hurwitz import routh_hurwitz
@@ -86,7 +87,7 @@ def _loop_to_linearize(model: Model):
     the Jacobian at the set-point is F_lin's (the quadratic-remainder form of the indirect method).
     Every other loop is linearized as it is."""
     from nlverify.model.closed_loop import close_loop
-    from nlverify.spec.el_controllers import ELControl, build_controller
+    from nlverify.model.el_control import ELControl, build_controller
 
     control = getattr(model.controller, "structure", None) if model.controller else None
     if not isinstance(control, ELControl) or control.kind != "pid_normalized":

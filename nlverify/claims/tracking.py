@@ -23,13 +23,15 @@ from typing import Any
 
 import sympy as sp
 
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.symbols.names import TIME
 from nlverify.model.system import Model
 from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
 from nlverify.interval.hurwitz import routh_hurwitz
-from nlverify.theory.tracking.error_dynamics import DEFINED_FUNCTIONS, decay_rate, error_dynamics, error_symbols, first_singular
+from nlverify.model.reference import DEFINED_FUNCTIONS, first_singular
+from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 __all__ = ["read_tracking_options", "check_tracking_error"]
 
@@ -41,7 +43,7 @@ def read_tracking_options(reader: TableReader, model: Model) -> Mapping[str, Any
 
 def _expected_A(model: Model) -> sp.Matrix | None:
     """[[0, I], [-Kp, -Kd]]: what Eq. (34) with v = q_d'' - Kp e - Kd e' should give."""
-    from nlverify.spec.el_controllers import ELControl
+    from nlverify.model.el_control import ELControl
 
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl) or control.kind != "computed_torque":

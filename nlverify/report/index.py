@@ -15,7 +15,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nlverify import __version__
+from nlverify.version import __version__
 from nlverify.report.html import Provenance, render_design_html, render_index_html
 from nlverify.report.markdown import render_design_markdown, render_index_markdown
 from nlverify.results import DesignResult, Report

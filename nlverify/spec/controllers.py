@@ -14,7 +14,6 @@ import sympy as sp
 
 from nlverify.model.system import Controller, Plant
 from nlverify.symbols.parse import RESERVED_NAMES
-from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["CONTROLLER_KINDS", "read_controller"]
@@ -40,7 +39,7 @@ def read_static(reader: TableReader, plant: Plant, params: Names, taken: dict[st
 
 
 def read_dynamic(reader: TableReader, plant: Plant, params: Names, taken: dict[str, str]) -> Controller:
-    states = _declare(reader, "states", taken, "a controller state")
+    states = reader.declare("states", taken, "a controller state")
     own = {s.name: s for s in states}
     base = _plant_names(plant, params)
     u_names = Names({**base, **own}, "plant states, outputs, parameters and controller states")

@@ -1,4 +1,4 @@
-"""The article's controllers for EL plants (section 3 of issue 4), each building its own Controller.
+"""Reading the article's controllers for EL plants from a spec (their laws: ``model.el_control``).
 
 Every law works on the collocated outputs y = Bᵀ q, y' = Bᵀ q' (B the actuation matrix; B = I
 for a fully actuated arm) with the set-point error ỹ = Bᵀ (q − q_d); ``q_d`` is a configuration
@@ -37,39 +37,18 @@ uses (and Kelly's Eq. (63)) acts on the position error; we use q̃.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import sympy as sp
 
+from nlverify.model.el_control import TRACKING_KINDS, ELControl, build_controller, u_star
 from nlverify.model.euler_lagrange import ELData
-from nlverify.symbols.names import TIME
+from nlverify.model.reference import first_singular
 from nlverify.model.system import Controller, Plant
-from nlverify.symbols.parse import sat
-from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
-from nlverify.theory.tracking.error_dynamics import first_singular
+from nlverify.symbols.names import TIME
 
-__all__ = ["ELControl", "EL_CONTROLLER_KINDS", "TRACKING_KINDS", "build_controller"]
-
-
-@dataclass(frozen=True)
-class ELControl:
-    """What an EL controller kind is made of, for the gain-condition engine.
-
-    ``gains`` maps a spec key (kp, kd, ki, a, b, lp, ld, gamma, eps) to its matrix (scalars as
-    1x1); ``states`` are the controller's own states in the order of the table in the module
-    docstring. ``build_controller`` turns it (with these or scaled gains) into the Controller.
-    """
-
-    kind: str
-    gains: Mapping[str, sp.ImmutableMatrix]
-    q_d: tuple[sp.Expr, ...]
-    u_star: sp.ImmutableMatrix
-    regressor: sp.ImmutableMatrix | None = None
-    theta: tuple[sp.Expr, ...] | None = None
-    gravity_compensation: bool = True
-    states: tuple[sp.Symbol, ...] = ()
+__all__ = ["EL_CONTROLLER_KINDS"]
 
 
 def _el(reader: TableReader, plant: Plant) -> ELData:
@@ -115,11 +94,6 @@ def _scalar(reader: TableReader, name: str, params: Names, why: str) -> sp.Expr:
     return reader.expr(name, params)
 
 
-#: The kinds whose law tracks a reference q_d(t) (the tracking problem of Eqs. (1)-(5)); every other
-#: kind regulates to a constant set-point, and its propositions say nothing about moving ones.
-TRACKING_KINDS = ("computed_torque",)
-
-
 def _set_point(reader: TableReader, el: ELData, params: Names) -> tuple[sp.Expr, ...]:
     if not reader.has("q_d"):
         reader.raw("q_d", None)
@@ -158,125 +132,11 @@ def _words(text: str) -> set[str]:
 
 
 def _states(reader: TableReader, taken: dict[str, str], defaults: list[str]) -> tuple[sp.Symbol, ...]:
-    states = _declare(reader, "states", taken, "a controller state", defaults)
+    states = reader.declare("states", taken, "a controller state", defaults)
     if len(states) != len(defaults):
         raise reader.error(f"has {len(states)} names; expected {len(defaults)} ({', '.join(defaults)} by default)",
                            "states")
     return states
-
-
-def _u_star(el: ELData, q_d: tuple[sp.Expr, ...]) -> sp.ImmutableMatrix:
-    """u* with B u* = g(q_d): exact for square B, least squares otherwise (the loader then checks
-    that q_d is an equilibrium, i.e. that the unactuated part of g(q_d) vanishes)."""
-    g_d = sp.Matrix(el.g).xreplace(dict(zip(el.q, q_d)))
-    B = sp.Matrix(el.B)
-    if el.fully_actuated:
-        return sp.ImmutableMatrix(B.LUsolve(g_d).applyfunc(sp.simplify))
-    return sp.ImmutableMatrix(((B.T * B).inv() * B.T * g_d).applyfunc(sp.simplify))
-
-
-class _Signals:
-    """y, y', ỹ and the plant's equilibrium for one set-point."""
-
-    def __init__(self, el: ELData, q_d: tuple[sp.Expr, ...]) -> None:
-        Bt = sp.Matrix(el.B).T
-        self.q = sp.Matrix(el.q)
-        self.dq = sp.Matrix(el.dq)
-        self.q_tilde = self.q - sp.Matrix(q_d)
-        self.y = Bt * self.q
-        self.dy = Bt * self.dq
-        self.e = Bt * self.q_tilde
-        self.y_d = Bt * sp.Matrix(q_d)
-        # exact derivatives of the reference (zero for a constant set-point)
-        self.dq_d = sp.Matrix(q_d).diff(TIME)
-        self.ddq_d = self.dq_d.diff(TIME)
-        self.dq_tilde = self.dq - self.dq_d
-        self.plant_eq = tuple(q_d) + tuple(self.dq_d)
-
-
-def _vec(names) -> sp.Matrix:
-    return sp.Matrix(list(names))
-
-
-# -- the laws: (plant data, signals, gains, controller states, options) -> (f, u, equilibrium) ----
-def _law_pd_gravity(el, s, k, x, o):
-    return None, -k["kp"] * s.e - k["kd"] * s.dy + sp.Matrix(el.B).inv() * sp.Matrix(el.g), ()
-
-
-def _law_computed_torque(el, s, k, x, o):
-    # q'' = v after the cancellation, so e = q - q_d obeys e'' = v - q_d'': the reference
-    # acceleration enters with a PLUS sign (the seed's text after Eq. (34) prints - q_d'')
-    v = s.ddq_d - k["kp"] * s.q_tilde - k["kd"] * s.dq_tilde
-    tau = sp.Matrix(el.D) * v + sp.Matrix(el.C) * s.dq + sp.Matrix(el.g) + sp.Matrix(el.R) * s.dq + sp.Matrix(el.F)
-    return None, sp.Matrix(el.B).inv() * tau, ()
-
-
-def _law_pid(el, s, k, x, o):
-    v = _vec(x)
-    if o["kind"] == "pid":
-        fv = -k["ki"] * s.e
-    elif o["kind"] == "pid_saturated":
-        fv = -k["ki"] * s.e.applyfunc(sat)
-    elif o.get("linear"):
-        fv = -k["eps"][0, 0] * k["ki"] * s.e
-    else:
-        norm = sp.sqrt(sum((c**2 for c in s.e), sp.Integer(0)))
-        fv = -k["eps"][0, 0] * k["ki"] * s.e / (1 + norm)
-    return fv, -k["kp"] * s.e - k["kd"] * s.dy + v, tuple(o["u_star"])
-
-
-def _law_pd_adaptive(el, s, k, x, o):
-    th, Phi = _vec(x), sp.Matrix(o["regressor"])
-    normed = 2 * s.q_tilde / (1 + 2 * sum((c**2 for c in s.q_tilde), sp.Integer(0)))
-    f = -Phi.T * (k["gamma"][0, 0] * s.dq + normed)
-    u = sp.Matrix(el.B).inv() * (-k["kp"] * s.q_tilde - k["kd"] * s.dq + Phi * th)
-    return f, u, tuple(o["theta"])
-
-
-def _law_dirty_derivative(el, s, k, x, o):
-    qc = _vec(x)
-    theta = qc + k["b"] * s.y
-    comp = o["u_star"] if o["gravity_compensation"] else sp.zeros(el.m, 1)
-    return -k["a"] * theta, -k["kp"] * s.e - k["kd"] * theta + comp, tuple(-k["b"] * s.y_d)
-
-
-def _law_pi2d(el, s, k, x, o):
-    m = el.m
-    v, qc = _vec(x[:m]), _vec(x[m:])
-    theta = qc + k["b"] * s.y
-    f = sp.Matrix.vstack(-k["ki"] * (s.e - theta), -k["a"] * theta)
-    return f, -k["kp"] * s.e - k["kd"] * theta + v, tuple(o["u_star"]) + tuple(-k["b"] * s.y_d)
-
-
-def _law_pd_observer(el, s, k, x, o):
-    m = el.m
-    eh, w = _vec(x[:m]), _vec(x[m:])
-    deh = w + k["ld"] * (s.e - eh)
-    comp = o["u_star"] if o["gravity_compensation"] else sp.zeros(m, 1)
-    f = sp.Matrix.vstack(deh, k["lp"] * (s.e - eh))
-    return f, -k["kd"] * deh - k["kp"] * eh + comp, tuple(sp.Integer(0) for _ in x)
-
-
-_LAWS = {
-    "pd_gravity": _law_pd_gravity, "computed_torque": _law_computed_torque, "pid": _law_pid,
-    "pid_normalized": _law_pid, "pid_saturated": _law_pid, "pd_adaptive": _law_pd_adaptive,
-    "dirty_derivative": _law_dirty_derivative, "pi2d": _law_pi2d, "pd_observer": _law_pd_observer,
-}
-
-
-def build_controller(plant: Plant, control: "ELControl", gains: Mapping[str, sp.MatrixBase] | None = None,
-                     linear: bool = False) -> Controller:
-    """The Controller of an EL control kind, with ``gains`` (default: the spec's) — the gain
-    engine rebuilds the loop with scaled gains; ``linear`` replaces the normalization of
-    ``pid_normalized`` by its derivative at the set-point (d/dz [z / (1 + |z|)] = I at 0)."""
-    el = plant.structure
-    s = _Signals(el, control.q_d)
-    options = {"kind": control.kind, "u_star": control.u_star, "gravity_compensation": control.gravity_compensation,
-               "regressor": control.regressor, "theta": control.theta, "linear": linear}
-    f, u, eq = _LAWS[control.kind](el, s, dict(gains or control.gains), control.states, options)
-    f = sp.ImmutableMatrix(f) if control.states else sp.zeros(0, 1).as_immutable()
-    return Controller(control.kind, tuple(control.states), f, sp.ImmutableMatrix(u), tuple(eq), structure=control,
-                      plant_equilibrium=s.plant_eq)
 
 
 # -- the readers --------------------------------------------------------------------------------
@@ -293,7 +153,7 @@ def _reader(kind: str, gain_keys: dict[str, str], states: Callable | None = None
         if extra is not None:
             options = extra(reader, el, params, gains)
         names = _states(reader, taken, states(el, options)) if states is not None else ()
-        control = ELControl(kind, gains, q_d, _u_star(el, q_d), states=tuple(names), **options)
+        control = ELControl(kind, gains, q_d, u_star(el, q_d), states=tuple(names), **options)
         return build_controller(plant, control)
     return read
 
@@ -308,7 +168,7 @@ def _compensation(default: bool):
         comp = reader.boolean("gravity_compensation", default)
         if not comp:
             q_d = _set_point(reader, el, params)
-            if any(sp.simplify(e) != 0 for e in _u_star(el, q_d)):
+            if any(sp.simplify(e) != 0 for e in u_star(el, q_d)):
                 raise reader.error("without gravity compensation the loop has no equilibrium at q_d: "
                                    "g(q_d) is not zero", "gravity_compensation",
                                    suggestion="Set gravity_compensation = true (u* = g(q_d) is added), or choose "

@@ -14,16 +14,15 @@ import sympy as sp
 
 from nlverify.model.euler_lagrange import el_plant
 from nlverify.model.system import Plant
-from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["read_euler_lagrange"]
 
 
 def read_euler_lagrange(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant:
-    q = _declare(reader, "coordinates", taken, "a generalized coordinate")
+    q = reader.declare("coordinates", taken, "a generalized coordinate")
     n = len(q)
-    dq = _declare(reader, "velocities", taken, "a generalized velocity", [f"d{s.name}" for s in q])
+    dq = reader.declare("velocities", taken, "a generalized velocity", [f"d{s.name}" for s in q])
     if len(dq) != n:
         raise reader.error(f"has {len(dq)} names; expected {n} (one per coordinate)", "velocities")
     q_names = params.with_extra({s.name: s for s in q}, "coordinates and parameters")
@@ -41,7 +40,7 @@ def read_euler_lagrange(reader: TableReader, params: Names, taken: dict[str, str
     if B is not None and sp.Matrix(B).rank(simplify=True) < m:
         raise reader.error("the actuation columns are linearly dependent (B must have full column rank)",
                            "actuation", suggestion="Drop redundant inputs, or fix B.")
-    inputs = _declare(reader, "inputs", taken, "an input",
+    inputs = reader.declare("inputs", taken, "an input",
                       ["u"] if m == 1 else [f"u{i + 1}" for i in range(m)])
     if len(inputs) != m:
         raise reader.error(f"has {len(inputs)} names; expected {m} (actuation has {m} columns)", "inputs")

@@ -3,18 +3,23 @@
 Everything that can be wrong with the input is found here and raised as one ``SpecError`` that
 names the file, key path and line: bad TOML, unknown keys, wrong shapes, unknown or duplicated
 names, unsafe expressions, and an equilibrium that is not one.
+
+The claim kinds (their option readers, the plants they apply to) are handed in as a
+``ClaimKinds`` table, so the spec layer does not depend on the engines; ``pipeline.load_spec``
+passes the registry of ``nlverify.claims``.
 """
 
 from __future__ import annotations
 
 import keyword
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable, Protocol
 
 import sympy as sp
 
-from nlverify.claims.registry import Claim, lookup, names
 from nlverify.errors import SpecError
 from nlverify.model.closed_loop import close_loop, lti_gain_controller
 from nlverify.model.system import Design, Model
@@ -27,10 +32,39 @@ from nlverify.spec.reader import Names, TableReader
 from nlverify.spec.source import Source, format_key, read_source
 from nlverify.exact.decide import decide_zero, is_tame
 
-__all__ = ["Spec", "load_spec"]
+__all__ = ["Spec", "Claim", "ClaimKinds", "KindInfo", "read_spec"]
 
 _SLUG = re.compile(r"^[a-z0-9]+(-[a-z0-9]+)*$")
 _CLAIM_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One ``[[claims]]`` entry, validated: its id, kind, expectation and parsed options."""
+
+    id: str
+    kind: str
+    expect: Any
+    options: Any
+    key: str
+    line: int | None
+
+
+class KindInfo(Protocol):
+    """What the loader needs of a claim kind (``claims.registry.ClaimKind`` is one)."""
+
+    expect: type
+    plants: tuple[str, ...]
+    needs_closed_loop: bool
+    read_options: Callable[[TableReader, Model], Any]
+
+
+@dataclass(frozen=True)
+class ClaimKinds:
+    """The table of claim kinds: ``lookup(name)`` (None if unknown) and every name, for hints."""
+
+    lookup: Callable[[str], KindInfo | None]
+    names: Callable[[], list[str]]
 
 
 @dataclass(frozen=True)
@@ -42,7 +76,7 @@ class Spec:
     source: Source
 
 
-def load_spec(path: Path | str, display: str | None = None) -> Spec:
+def read_spec(path: Path | str, display: str | None = None, *, kinds: ClaimKinds) -> Spec:
     """Read, validate and build the model of one spec file; raise ``SpecError`` on bad input."""
     path = Path(path)
     source = read_source(path, display)
@@ -72,7 +106,7 @@ def load_spec(path: Path | str, display: str | None = None) -> Spec:
                   plant=plant, controller=controller, closed_loop=closed)
     _check_equilibrium(model, root)
 
-    claims = tuple(_read_claim(reader, model) for reader in root.tables("claims"))
+    claims = tuple(_read_claim(reader, model, kinds) for reader in root.tables("claims"))
     seen: dict[str, int] = {}
     for i, claim in enumerate(claims):
         if claim.id in seen:
@@ -167,18 +201,18 @@ def _check_equilibrium(model: Model, root: TableReader) -> None:
                             "Declare plant.equilibrium (and controller.equilibrium), or fix the dynamics."))
 
 
-def _read_claim(reader: TableReader, model: Model) -> Claim:
+def _read_claim(reader: TableReader, model: Model, kinds: ClaimKinds) -> Claim:
     claim_id = reader.string("id")
     if not _CLAIM_ID.match(claim_id):
         raise reader.error(f"'{claim_id}' is not a valid claim id", "id",
                            suggestion="Use letters, digits, '-', '_' or '.'.")
     kind_name = reader.string("kind")
-    kind = lookup(kind_name)
+    kind = kinds.lookup(kind_name)
     if kind is None:
         import difflib
 
-        close = difflib.get_close_matches(kind_name, names(), n=1)
-        hint = f"Did you mean '{close[0]}'?" if close else f"Known kinds: {', '.join(names())}."
+        close = difflib.get_close_matches(kind_name, kinds.names(), n=1)
+        hint = f"Did you mean '{close[0]}'?" if close else f"Known kinds: {', '.join(kinds.names())}."
         raise reader.error(f"unknown claim kind '{kind_name}'", "kind", suggestion=hint)
     if kind.plants and model.plant.kind not in kind.plants:
         raise reader.error(f"claim kind '{kind_name}' applies to plant kinds {', '.join(kind.plants)}; "

@@ -14,19 +14,12 @@ import sympy as sp
 from nlverify.model.system import LTIData, Plant
 from nlverify.symbols.names import symbol
 from nlverify.symbols.parse import RESERVED_NAMES
+from nlverify.spec.el_plant import read_euler_lagrange
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["PLANT_KINDS", "read_plant"]
 
 PlantReader = Callable[[TableReader, Names, dict[str, str]], Plant]
-
-
-def _declare(reader: TableReader, key: str, taken: dict[str, str], role: str, default=None,
-             nonempty: bool = True) -> tuple[sp.Symbol, ...]:
-    names = reader.names(key, default, taken=taken, reserved=RESERVED_NAMES, nonempty=nonempty)
-    for name in names:
-        taken[name] = role
-    return tuple(symbol(name) for name in names)
 
 
 def _outputs(reader: TableReader, names: Names, taken: dict[str, str], n_default: int | None = None):
@@ -53,7 +46,7 @@ def _equilibrium(reader: TableReader, names: Names, n: int, key: str = "equilibr
 
 
 def read_ode(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant:
-    states = _declare(reader, "states", taken, "a state")
+    states = reader.declare("states", taken, "a state")
     names = params.with_extra({s.name: s for s in states}, "states and parameters")
     f = reader.expr_list("f", names, length=len(states), what="one per state")
     h, out_names = _outputs(reader, names, taken)
@@ -63,8 +56,8 @@ def read_ode(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant
 
 
 def read_control_affine(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant:
-    states = _declare(reader, "states", taken, "a state")
-    inputs = _declare(reader, "inputs", taken, "an input")
+    states = reader.declare("states", taken, "a state")
+    inputs = reader.declare("inputs", taken, "an input")
     names = params.with_extra({s.name: s for s in states}, "states and parameters")
     n, m = len(states), len(inputs)
     f = reader.expr_list("f", names, length=n, what="one per state")
@@ -82,10 +75,10 @@ def read_lti(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant
         raise reader.error(f"A is {A.rows}x{A.cols}; expected a square matrix", "A")
     B = reader.expr_matrix("B", params, rows=n, what=f"{n} rows, one per state")
     m = B.cols
-    states = _declare(reader, "states", taken, "a state", [f"x{i + 1}" for i in range(n)])
+    states = reader.declare("states", taken, "a state", [f"x{i + 1}" for i in range(n)])
     if len(states) != n:
         raise reader.error(f"has {len(states)} names; expected {n} (A is {n}x{n})", "states")
-    inputs = _declare(reader, "inputs", taken, "an input", [f"u{i + 1}" if m > 1 else "u" for i in range(m)])
+    inputs = reader.declare("inputs", taken, "an input", [f"u{i + 1}" if m > 1 else "u" for i in range(m)])
     if len(inputs) != m:
         raise reader.error(f"has {len(inputs)} names; expected {m} (B has {m} columns)", "inputs")
     C = reader.expr_matrix("C", params, None, cols=n, what=f"{n} columns, one per state")
@@ -115,12 +108,8 @@ PLANT_KINDS: dict[str, PlantReader] = {
     "ode": read_ode,
     "control_affine": read_control_affine,
     "lti": read_lti,
+    "euler_lagrange": read_euler_lagrange,
 }
-
-# Registered after the table exists: the reader module reuses ``_declare`` from this one.
-from nlverify.spec.el_plant import read_euler_lagrange  # noqa: E402
-
-PLANT_KINDS["euler_lagrange"] = read_euler_lagrange
 
 
 def read_plant(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant:

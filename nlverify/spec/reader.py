@@ -15,7 +15,8 @@ from typing import Any
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.symbols.parse import exact_number, parse_expression
+from nlverify.symbols.names import symbol
+from nlverify.symbols.parse import RESERVED_NAMES, exact_number, parse_expression
 from nlverify.spec.source import KeyPath, Source, format_key
 
 __all__ = ["Names", "TableReader", "MISSING"]
@@ -185,6 +186,14 @@ class TableReader:
                 raise self.error(f"'{item}' is already declared as {taken[item]}", name, i)
             seen.add(item)
         return list(value)
+
+    def declare(self, name: str, taken: dict[str, str], role: str, default: Any = None,
+                nonempty: bool = True) -> tuple[sp.Symbol, ...]:
+        """New names (``names``), recorded in ``taken`` with their ``role``, as the spec's symbols."""
+        names = self.names(name, default, taken=taken, reserved=RESERVED_NAMES, nonempty=nonempty)
+        for item in names:
+            taken[item] = role
+        return tuple(symbol(item) for item in names)
 
     def table(self, name: str, default: Any = MISSING) -> "TableReader":
         value = self.raw(name, default)

@@ -202,7 +202,7 @@ def _three_link_D(q2, q3, m=(1.2, 0.8, 0.4), l=(0.45, 0.35, 0.25)):
 
 
 def test_three_link_d_m_is_positive_and_below_the_sampled_minimum():
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
     from nlverify.theory.euler_lagrange.bounds import bound_d_m
 
     model = load_spec(SPECS / "three-link-pd-gravity.toml").model
@@ -222,7 +222,7 @@ def test_centred_bound_is_sound_on_small_boxes():
     from nlverify.interval.balls import ArbEvaluator
     from nlverify.theory.euler_lagrange.bounds import _centred_min_eig_lower
 
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     model = load_spec(SPECS / "three-link-pd-gravity.toml").model
     q2, q3 = model.plant.structure.q[1:]
@@ -253,7 +253,7 @@ def test_structure_and_energy_do_not_rest_on_ranges():
 
 
 def test_k_v_of_a_zero_potential_is_exactly_zero():
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
     from nlverify.theory.euler_lagrange.bounds import bound_k_v
 
     model = load_spec(ROOT / "tests" / "specs" / "negative" / "ranged-inertia-indefinite.toml").model

@@ -40,7 +40,7 @@ from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
 from nlverify.proof import Step
-from nlverify.spec.el_controllers import ELControl
+from nlverify.model.el_control import ELControl
 from nlverify.symbols.printer import format_expr
 from nlverify.interval.balls import ArbEvaluator, Unsupported
 from nlverify.interval.boxes import box_ball_map

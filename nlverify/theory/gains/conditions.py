@@ -45,7 +45,7 @@ import sympy as sp
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
-from nlverify.spec.el_controllers import ELControl, build_controller
+from nlverify.model.el_control import ELControl, build_controller
 from nlverify.symbols.printer import format_matrix
 from nlverify.interval.hurwitz import ball_routh_hurwitz
 from nlverify.theory.euler_lagrange.bounds import Bound, eigenvalue_bound

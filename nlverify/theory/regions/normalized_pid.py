@@ -30,7 +30,7 @@ from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
-from nlverify.spec.el_controllers import build_controller
+from nlverify.model.el_control import build_controller
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.energy.templates import Step
 from nlverify.theory.regions.energy_regions import (RegionalProof, Refused, jacobian_at_zero, level_inside, quadratic_v,
