@@ -2,16 +2,95 @@
 
 The one place nlverify decides Q ⪰ 0 or Q ≻ 0 for a matrix that a proof rests on. All arithmetic
 is python-flint ``fmpq``; floats may only propose (a scaling, a quick rejection), never decide.
+
+``positive_definite`` / ``positive_semidefinite`` take any exact matrix (sympy, Fractions, ints,
+fmpq) and answer with a ``Decision``: True or False only when proven, None when the matrix is not
+rational (the reason says which entry); a non-symmetric matrix is not a symmetric positive
+(semi)definite one (False; pass the symmetric part to ask about the quadratic form).
+``ldl_factors`` and ``is_psd`` are the fmpq kernels under them.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from fractions import Fraction
+
 import numpy as np
+import sympy as sp
 from flint import fmpq
 
 from nlverify.exact.rational import round_rational
 
-__all__ = ["ldl_factors", "is_psd", "scaled_diagonal_dominance"]
+__all__ = ["Decision", "positive_definite", "positive_semidefinite", "rational_matrix", "ldl_factors", "is_psd",
+           "scaled_diagonal_dominance"]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """An exact yes/no (None: undecided) with the reason, ready to be shown as evidence."""
+
+    holds: bool | None
+    reason: str
+
+
+def rational_matrix(M) -> list[list[fmpq]] | None:
+    """M as rows of fmpq, or None when an entry is not an exact rational (a float, sqrt(2), x)."""
+    rows = M.tolist() if isinstance(M, sp.MatrixBase) else [list(r) for r in M]
+    out = []
+    for row in rows:
+        converted = []
+        for e in row:
+            if isinstance(e, fmpq):
+                converted.append(e)
+            elif isinstance(e, (int, Fraction)) and not isinstance(e, bool):
+                f = Fraction(e)
+                converted.append(fmpq(f.numerator, f.denominator))
+            elif isinstance(e, sp.Basic) and e.is_Rational:
+                converted.append(fmpq(int(e.p), int(e.q)))
+            else:
+                return None
+        out.append(converted)
+    return out
+
+
+def _checked(M, what: str) -> tuple[list[list[fmpq]] | None, Decision | None]:
+    Q = rational_matrix(M)
+    if Q is None:
+        return None, Decision(None, f"{what} is not decided: an entry is not an exact rational")
+    n = len(Q)
+    if any(len(row) != n for row in Q):
+        return None, Decision(False, f"not square ({n} rows of lengths {[len(r) for r in Q]})")
+    for i in range(n):
+        for j in range(i + 1, n):
+            if Q[i][j] != Q[j][i]:
+                return None, Decision(False, f"not symmetric (entries ({i + 1},{j + 1}) and ({j + 1},{i + 1}) differ)")
+    return Q, None
+
+
+def positive_definite(M) -> Decision:
+    """M = Mᵀ ≻ 0, by exact LDLᵀ: every pivot positive."""
+    Q, early = _checked(M, "positive definiteness")
+    if early is not None:
+        return early
+    if not Q:
+        return Decision(True, "the empty matrix")
+    factors, bad = ldl_factors(Q)
+    if factors is None:
+        return Decision(False, f"exact LDL' meets a negative pivot (or a zero pivot with a non-zero column) at row {bad + 1}")
+    _, D = factors
+    zero = next((k for k, d in enumerate(D) if d == 0), None)
+    if zero is not None:
+        return Decision(False, f"exact LDL' has a zero pivot at row {zero + 1}: only positive semidefinite")
+    return Decision(True, f"exact LDL' over QQ: all {len(D)} pivots positive")
+
+
+def positive_semidefinite(M) -> Decision:
+    """M = Mᵀ ⪰ 0, by exact LDLᵀ with the zero-pivot rule (a zero pivot only with a zero column)."""
+    Q, early = _checked(M, "positive semidefiniteness")
+    if early is not None:
+        return early
+    holds, why = is_psd(Q)
+    return Decision(holds, why)
 
 
 def ldl_factors(Q: list[list[fmpq]]):
