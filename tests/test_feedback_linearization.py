@@ -190,13 +190,13 @@ def test_involutivity_failing_to_high_order(power, decided):
 
 
 def test_truncated_series_matches_sympy_series():
-    from nlverify.theory.feedback_linearization.zero_test import _TruncatedSeries
+    from nlverify.theory.feedback_linearization.zero_test import TruncatedSeries
 
     t = sp.Symbol("t")
     e = (sp.sin(x1) * sp.exp(x2) + sp.log(1 + x1 * x2) - sp.sqrt(4 + x2) / (3 - x1) + sp.cos(x1 + x2) ** 3
          + sp.tan(x1 - x2) + sp.tanh(x2) * sp.cosh(x1) + sp.atan(x1 + 2 * x2))
     d1, d2 = sp.Rational(2, 7), sp.Rational(-3, 5)
-    got = _TruncatedSeries({x1: (0, d1), x2: (sp.Rational(1, 2), d2)}, 5).of(e)
+    got = TruncatedSeries({x1: (0, d1), x2: (sp.Rational(1, 2), d2)}, 5).of(e)
     ser = sp.series(e.subs({x1: t * d1, x2: sp.Rational(1, 2) + t * d2}), t, 0, 6).removeO()
     for j in range(6):  # constants like tan(1/2) vs sin(1/2)/cos(1/2): compare to 50 digits
         assert abs(sp.N(got[j] - ser.coeff(t, j), 50)) < sp.Float(10) ** -40

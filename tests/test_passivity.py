@@ -5,7 +5,13 @@ import sympy as sp
 from nlverify.model.euler_lagrange import el_plant
 from nlverify.symbols.names import symbol
 from nlverify.pipeline import load_spec
-from nlverify.theory.passivity.storage import el_passivity, exact_psd, lti_passivity, nonnegative
+from nlverify.exact.ldl import positive_semidefinite
+from nlverify.certify.kyp import lti_passivity
+from nlverify.theory.passivity.storage import el_passivity, nonnegative
+
+
+def exact_psd(M):
+    return positive_semidefinite(M).holds
 
 R = sp.Rational
 q1, q2, dq1, dq2 = (symbol(n) for n in ("q1", "q2", "dq1", "dq2"))

@@ -50,7 +50,7 @@ def _terms_data(terms: dict) -> list:
     return [[list(map(int, e)), str(c)] for e, c in sorted(terms.items())]
 
 
-def _v_text(loop: PolynomialLoop, terms: dict) -> str:
+def v_text(loop: PolynomialLoop, terms: dict) -> str:
     """V in spec syntax (a recast loop's s_j, v_j written as sin/cos of the angle)."""
     return loop.display_text(poly_from_terms(loop.ring, terms))
 
@@ -91,7 +91,7 @@ def certificate_data(claim_id: str, spec_name: str, loop: PolynomialLoop, setup:
         "settings": setup_data(setup),
         "closed_loop": {**loop.canonical(), "sha256": loop.sha256, "f_text": loop.field_text(),
                         "multiplier_reason": loop.multiplier_reason},
-        "V": {"text": _v_text(loop, cand.v_terms), "coordinates": coords, "terms": _terms_data(cand.v_terms)},
+        "V": {"text": v_text(loop, cand.v_terms), "coordinates": coords, "terms": _terms_data(cand.v_terms)},
         "decrease": decrease,
         "values": {k: str(v) for k, v in sorted(cand.values.items())},
         "grams": {name: {"basis": [list(map(int, r)) for r in basis],

@@ -1,8 +1,8 @@
 """The closed loop as an exact polynomial vector field about its equilibrium.
 
-``polynomial_loop(model)`` takes ``model.closed_loop`` (plant + controller; dynamic controllers and
-observers augment the state), substitutes the parameters as exact rationals, shifts to error
-coordinates e = X - X0, and turns a rational right-hand side into a polynomial one by multiplying
+``loop_from_field`` takes the loop's right-hand side (parameters substituted as exact rationals),
+shifts to error coordinates e = X - X0, and turns a rational right-hand side into a polynomial one
+by multiplying
 through by a common denominator D(e) that is proven positive everywhere. Trajectories of
 e' = D(e) F(e) are those of e' = F(e) traversed with a positive time change, so Lyapunov,
 asymptotic stability and region-of-attraction statements carry over (the SOSTOOLS demo-2 trick).
@@ -19,10 +19,9 @@ from fractions import Fraction
 import sympy as sp
 
 from nlverify.certify.poly import make_ring, poly_terms
-from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
 
-__all__ = ["PolynomialLoop", "NotPolynomial", "polynomial_loop", "loop_from_field"]
+__all__ = ["PolynomialLoop", "NotPolynomial", "loop_from_field", "loop_hash"]
 
 
 class NotPolynomial(Exception):
@@ -82,52 +81,24 @@ class PolynomialLoop:
         from nlverify.certify.poly import poly_to_expr
         from nlverify.symbols.printer import format_expr
 
-        expr = poly_to_expr(p, [sp.Symbol(n, real=True) for n in self.names])
-        if self.recast:
-            from nlverify.certify.trig import display_expr
+        return format_expr(self.display_expr(poly_to_expr(p, [sp.Symbol(n, real=True) for n in self.names])))
 
-            expr = display_expr(expr, self)
-        return format_expr(expr)
+    def display_expr(self, expr: sp.Expr) -> sp.Expr:
+        """A lifted-ring expression back in the spec's terms: s -> sin(theta), v -> 1 - cos(theta)."""
+        sub = {}
+        for angle, sname, vname in self.recast:
+            t = sp.Symbol(angle, real=True)
+            sub[sp.Symbol(sname, real=True)] = sp.sin(t)
+            sub[sp.Symbol(vname, real=True)] = 1 - sp.cos(t)
+        return expr.xreplace(sub)
 
 
-def _hash(data: dict) -> str:
+def loop_hash(data: dict) -> str:
+    """The sha256 of a loop's canonical data: what a stored certificate is bound to."""
     import json
 
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def polynomial_loop(model: Model, *, recast_trig: bool = False) -> PolynomialLoop:
-    """The model's closed loop (or its plant, when it has no inputs) as a ``PolynomialLoop``.
-
-    ``recast_trig``: a loop with sin/cos of its states that is not rational is lifted by
-    ``certify.trig.trig_loop`` (s_j = sin theta_j, v_j = 1 - cos theta_j) instead of refused."""
-    loop = model.closed_loop
-    if loop is not None:
-        states, field, point = loop.states, loop.f, loop.equilibrium
-    elif model.plant.m == 0:
-        states, field, point = model.plant.states, model.plant.f, model.plant.equilibrium
-    else:
-        raise NotPolynomial("the spec has no controller, so there is no closed loop to certify")
-    shift = []
-    for s, v in zip(states, point):
-        value = sp.nsimplify(model.numeric(as_sympy(v)))
-        if not value.is_Rational:
-            raise NotPolynomial(f"the equilibrium value {s.name} = {value} is not rational; "
-                                "the exact engine shifts coordinates by rationals only")
-        shift.append(Fraction(int(value.p), int(value.q)))
-    exprs = [model.numeric(as_sympy(e)) for e in field]
-    try:
-        return loop_from_field(states, exprs, shift)
-    except NotPolynomial as exc:
-        if not recast_trig or not any(e.has(sp.sin, sp.cos) for e in exprs):
-            raise
-        from nlverify.certify.trig import trig_loop
-
-        try:
-            return trig_loop(states, exprs, shift)
-        except NotPolynomial as why:
-            raise NotPolynomial(f"{exc}; the sin/cos recast does not apply either: {why}") from None
 
 
 def loop_from_field(states, exprs, shift=None) -> PolynomialLoop:
@@ -172,7 +143,7 @@ def loop_from_field(states, exprs, shift=None) -> PolynomialLoop:
         f.append(to_ring(q))
     D = to_ring(common)
     draft = PolynomialLoop(names, shift, R, gens, tuple(f), D, reason, "")
-    return PolynomialLoop(names, shift, R, gens, tuple(f), D, reason, _hash(draft.canonical()))
+    return PolynomialLoop(names, shift, R, gens, tuple(f), D, reason, loop_hash(draft.canonical()))
 
 
 def _positive_everywhere(P: sp.Poly) -> tuple[int | None, str]:

@@ -54,10 +54,10 @@ from fractions import Fraction
 
 import sympy as sp
 
-from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field
+from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field, loop_hash
 from nlverify.symbols.names import as_sympy
 
-__all__ = ["trig_loop", "Fact", "graph_facts", "lift_expr", "recast_text", "display_expr", "uses_recast",
+__all__ = ["trig_loop", "Fact", "graph_facts", "lift_expr", "recast_text", "uses_recast",
            "describe_recast", "disprove_recast", "original_linearization", "quadratic_v"]
 
 
@@ -100,16 +100,6 @@ def recast_text(loop: PolynomialLoop) -> str:
     facts = graph_facts(loop)
     k = sum(1 for f in facts if f.kind == "inequality")
     return f"sin/cos recast: s^2+c^2=1 and {k} valid inequalities"
-
-
-def display_expr(expr: sp.Expr, loop: PolynomialLoop) -> sp.Expr:
-    """A lifted-ring expression back in the spec's terms: s -> sin(theta), v -> 1 - cos(theta)."""
-    sub = {}
-    for angle, sname, vname in loop.recast:
-        t = sp.Symbol(angle, real=True)
-        sub[sp.Symbol(sname, real=True)] = sp.sin(t)
-        sub[sp.Symbol(vname, real=True)] = 1 - sp.cos(t)
-    return expr.xreplace(sub)
 
 
 def _angle_of(arg: sp.Expr, states) -> sp.Symbol | None:
@@ -178,10 +168,9 @@ def trig_loop(states, exprs, shift) -> PolynomialLoop:
         raise NotPolynomial(f"after the sin/cos recast: {exc}") from None
     draft = PolynomialLoop(base.names, shift, base.ring, base.gens, base.f, base.multiplier,
                            base.multiplier_reason, "", tuple(recast))
-    from nlverify.certify.loop import _hash
 
     return PolynomialLoop(base.names, shift, base.ring, base.gens, base.f, base.multiplier,
-                          base.multiplier_reason, _hash(draft.canonical()), tuple(recast))
+                          base.multiplier_reason, loop_hash(draft.canonical()), tuple(recast))
 
 
 def lift_expr(expr: sp.Expr, loop: PolynomialLoop, states) -> sp.Expr:

@@ -203,14 +203,15 @@ def _plant_hypotheses(model: Model) -> tuple:
     for loops that are unstable. Computed torque cancels R and F exactly, so only D counts there."""
     from nlverify.theory.euler_lagrange.structure import check_positive_definite
     from nlverify.theory.gains.conditions import Condition
-    from nlverify.theory.passivity.storage import exact_psd, nonnegative
+    from nlverify.exact.ldl import positive_semidefinite
+    from nlverify.theory.passivity.storage import nonnegative
 
     el = _el(model)
     pd = check_positive_definite(el, model.numeric, cached_bounds(model, ("d_m",))["d_m"])
     out = [Condition("D(q) > 0 for all q", pd.holds, pd.detail, role="hypothesis")]
     if model.controller.structure.kind != "computed_torque":
         R = sp.Matrix(model.numeric(sp.Matrix(el.R)))
-        psd = exact_psd((R + R.T) / 2)
+        psd = positive_semidefinite((R + R.T) / 2).holds
         friction = model.numeric((sp.Matrix(el.dq).T * sp.Matrix(el.F))[0, 0])
         f_ok = nonnegative(friction)
         holds = True if (psd and f_ok) else (False if psd is False else None)
@@ -271,7 +272,8 @@ def read_passive_options(reader: TableReader, model: Model) -> Mapping[str, Any]
 
 
 def check_passive(model: Model, claim: Claim) -> Finding:
-    from nlverify.theory.passivity.storage import affine_passivity, el_passivity, lti_passivity
+    from nlverify.certify.kyp import lti_passivity
+    from nlverify.theory.passivity.storage import affine_passivity, el_passivity
 
     prop, delta = claim.options["property"], claim.options["delta"]
     kind = model.plant.kind

@@ -153,7 +153,8 @@ class Prepared:
 
 def _prepare(model: Model, options) -> Prepared | Finding:
     from nlverify.certify.conditions import Setup, template_parts
-    from nlverify.certify.loop import NotPolynomial, polynomial_loop
+    from nlverify.certify.loop import NotPolynomial
+    from nlverify.certify.model_loop import polynomial_loop
 
     try:
         # sin/cos are recast (certify.trig) for the methods that search V in a ring; "quadratic"
@@ -182,9 +183,9 @@ def _prepare(model: Model, options) -> Prepared | Finding:
 
 
 def _evidence_of(found, loop, decrease) -> dict:
-    from nlverify.certify.certificate import _v_text
+    from nlverify.certify.certificate import v_text
 
-    ev = {"V": _v_text(loop, found.candidate.v_terms), "decrease": decrease,
+    ev = {"V": v_text(loop, found.candidate.v_terms), "decrease": decrease,
           "relaxation": found.setup.relaxation, "sparsity": found.setup.sparsity,
           "proof": list(found.verdict.facts),
           "closed_loop": loop.field_text(), "closed_loop_note": loop.multiplier_reason}

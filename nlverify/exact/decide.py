@@ -11,7 +11,7 @@ import sympy as sp
 from nlverify.symbols.names import as_sympy
 
 __all__ = ["decide_zero", "decide_positive", "exact_rank", "is_exact_number", "hurwitz_coefficients", "is_tame",
-           "zero_as_rational_function"]
+           "zero_as_rational_function", "nonzero_somewhere"]
 
 _EVALF_DIGITS = 60
 
@@ -211,3 +211,15 @@ def hurwitz_coefficients(coeffs: list) -> tuple[bool | None, str]:
         if not positive:
             return False, f"Hurwitz determinant Delta_{k} = {_show(minor)} is not positive"
     return True, f"all {n} Hurwitz determinants of the characteristic polynomial are positive"
+
+
+def nonzero_somewhere(exprs, variables) -> bool:
+    """Proof that the expressions are not all identically zero: an exact non-zero value of one of
+    them at some rational point (False means "not shown", not "identically zero")."""
+    for k in range(1, 6):
+        point = {x: sp.Rational(k * (i + 2), 7 + i) for i, x in enumerate(variables)}
+        for e in exprs:
+            value = as_sympy(e).xreplace(point)
+            if value.is_number and decide_zero(value) is False:
+                return True
+    return False

@@ -13,13 +13,15 @@ and optimistic constants), ``norm_bound`` a proven k ≥ ‖M‖₂, ``containme
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import sympy as sp
 
 from nlverify.exact.ldl import positive_definite, positive_semidefinite, rational_matrix
 from nlverify.exact.rounding import above, as_sympy, below, nearest
 
-__all__ = ["eigenvalue_bound", "rayleigh_quotient", "norm_bound", "containment_factor", "SLACKS"]
+__all__ = ["eigenvalue_bound", "rayleigh_quotient", "norm_bound", "containment_factor", "largest_shift", "SLACKS"]
 
 #: Relative slacks by which a float eigenvalue is pushed outward before it is proven, tightest first.
 SLACKS = (1e-9, 1e-6, 1e-3, 1e-1)
@@ -93,3 +95,35 @@ def containment_factor(P0: sp.MatrixBase, P: sp.MatrixBase) -> sp.Rational | Non
         if positive_definite(mu * P0 - P).holds:
             return mu
     return None
+
+
+def largest_shift(M: sp.MatrixBase, W: sp.MatrixBase, steps: int = 40) -> sp.Rational | None:
+    """The largest δ > 0 (to bisection accuracy) with M − δ W ⪰ 0, each step decided exactly; None
+    when M itself is not ⪰ 0 or no δ > 0 is found (an output-strict-passivity margin, Prop. 1)."""
+    M, W = sp.Matrix(M), sp.Matrix(W)
+
+    def exact_psd(A):
+        return positive_semidefinite(A).holds
+
+    if not exact_psd(M):
+        return None
+    good, bad = sp.Integer(0), sp.Integer(1)
+    for _ in range(60):
+        if not exact_psd(M - bad * W):
+            break
+        good, bad = bad, bad * 2
+    else:
+        return good
+    for _ in range(steps):
+        mid = (good + bad) / 2
+        if exact_psd(M - mid * W):
+            good = mid
+        else:
+            bad = mid
+    if not good > 0:
+        return None
+    for den in (1, 10, 100, 1000, 10**4, 10**6):  # prefer a short rational that still passes
+        short = as_sympy(Fraction(int(good.p), int(good.q)).limit_denominator(den))
+        if short >= good * (1 - sp.Rational(1, 10**6)) and exact_psd(M - short * W):
+            return short
+    return good

@@ -21,7 +21,7 @@ from nlverify.model.euler_lagrange import ELData, inertia_derivative
 from nlverify.symbols.printer import format_matrix
 from nlverify.interval.balls import ArbEvaluator
 from nlverify.theory.euler_lagrange.bounds import Bound, bound_d_m
-from nlverify.theory.passivity.storage import _nonzero_somewhere
+from nlverify.exact.decide import nonzero_somewhere
 
 __all__ = ["Check", "check_symmetric", "check_skew_symmetry", "check_positive_definite", "structure_checks"]
 
@@ -47,7 +47,7 @@ def check_symmetric(el: ELData, numeric: Callable = lambda e: e) -> Check:
     residual = diff.applyfunc(sp.simplify)
     if residual == sp.zeros(el.n, el.n):
         return Check("symmetric", True, "D(q) - D(q)' simplifies to 0 (for all parameter values)")
-    if _nonzero_somewhere(numeric(residual), el.q):  # at the spec's parameter values
+    if nonzero_somewhere(numeric(residual), el.q):  # at the spec's parameter values
         return Check("symmetric", False, "D(q) is not symmetric: D - D' is not zero", format_matrix(residual))
     return Check("symmetric", None, "could not decide whether D - D' vanishes", format_matrix(residual))
 
@@ -59,7 +59,7 @@ def check_skew_symmetry(el: ELData, numeric: Callable = lambda e: e) -> Check:
     if residual == sp.zeros(el.n, el.n):
         return Check("skew_symmetric_N", True, "N = dD/dt - 2C satisfies N + N' = 0 identically (symbolic)",
                      format_matrix(N.applyfunc(sp.simplify)))
-    if _nonzero_somewhere(numeric(residual), el.q + el.dq):
+    if nonzero_somewhere(numeric(residual), el.q + el.dq):
         return Check("skew_symmetric_N", False, "N + N' is not zero (is D symmetric?)", format_matrix(residual))
     return Check("skew_symmetric_N", None, "could not decide whether N + N' vanishes", format_matrix(residual))
 
@@ -160,7 +160,8 @@ def free_el_hypotheses(el: ELData, numeric: Callable, q_bar) -> dict[str, object
     V with a critical point q̄ has q̄ as its unique global minimum, and a convex function with a
     bounded set of minimizers has bounded sublevel sets (V is proper).
     """
-    from nlverify.theory.passivity.storage import _largest_delta, nonnegative
+    from nlverify.exact.eigen import largest_shift
+    from nlverify.theory.passivity.storage import nonnegative
 
     out: dict[str, object] = {}
     g_bar = [sp.simplify(numeric(e).xreplace(dict(zip(el.q, q_bar)))) for e in el.g]
@@ -180,7 +181,7 @@ def free_el_hypotheses(el: ELData, numeric: Callable, q_bar) -> dict[str, object
     R = (R + R.T) / 2
     friction = numeric((v.T * sp.Matrix(el.F))[0, 0])
     f_ok = nonnegative(friction)
-    alpha = _largest_delta(R, sp.eye(el.n))
+    alpha = largest_shift(R, sp.eye(el.n))
     out["full_damping"] = Check("full_damping", _damping_verdict(alpha, f_ok, friction),
                                 f"dq' dF/ddq >= alpha |dq|^2 with alpha = {alpha} (exact)" if alpha else
                                 "R's symmetric part is not positive definite (no full damping)")
@@ -200,7 +201,7 @@ def free_el_hypotheses(el: ELData, numeric: Callable, q_bar) -> dict[str, object
                                  "D = diag(D_p(q_p), D_c(q_c))" if block and Dp_ok and Dc_ok
                                  else "D is not block diagonal with D_p(q_p), D_c(q_c)")
     Wc = sp.diag(*[1 if i in damped else 0 for i in range(el.n)])
-    alpha_c = _largest_delta(R, Wc)
+    alpha_c = largest_shift(R, Wc)
     out["damping_on_qc"] = Check("damping_on_qc", _damping_verdict(alpha_c, f_ok, friction),
                                  f"dq' dF/ddq >= alpha |dq_c|^2, alpha = {alpha_c}")
     gc = sp.Matrix([numeric(el.g[i]) for i in damped])

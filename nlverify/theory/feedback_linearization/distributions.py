@@ -24,7 +24,7 @@ from nlverify.symbols.names import as_sympy
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant
 from nlverify.exact.decide import exact_rank
 from nlverify.theory.feedback_linearization.lie import is_constant_field, lie_bracket, tidy
-from nlverify.theory.feedback_linearization.zero_test import ZeroTester, _NoSeries, _TruncatedSeries, format_point
+from nlverify.theory.feedback_linearization.zero_test import ZeroTester, NoSeries, TruncatedSeries, format_point
 
 __all__ = ["Level", "Distributions", "ReducedBasis", "ExpressionSwell", "distributions", "controllability_indices",
            "pivot_cost", "MAX_NODES"]
@@ -271,14 +271,14 @@ def ad_values_at_x0(system: AffineSystem, drift: sp.MatrixBase, k_max: int) -> l
 
     ad_f^k g (x0) depends only on the Taylor polynomials of f and g at x0 of total degree k
     (each bracket takes one derivative), so f and g are replaced by their exact Taylor
-    polynomials of degree k_max in y = x - x0 (``_TruncatedSeries`` along x0 + t*y, t = 1) and
+    polynomials of degree k_max in y = x - x0 (``TruncatedSeries`` along x0 + t*y, t = 1) and
     the brackets are taken on polynomials truncated to the degree still needed. Exact and cheap
     where the symbolic brackets swell; None when a function has no series rule.
     """
     x = list(system.states)
     y = [sp.Dummy(f"y{i}") for i in range(len(x))]
     line = {xi: (system.numeric(c), yi) for xi, c, yi in zip(x, system.x0, y)}
-    series = _TruncatedSeries(line, k_max)
+    series = TruncatedSeries(line, k_max)
 
     def jet(e: sp.Expr) -> sp.Expr:
         return sp.expand(sp.Add(*series.of(system.numeric(as_sympy(e)))))
@@ -295,7 +295,7 @@ def ad_values_at_x0(system: AffineSystem, drift: sp.MatrixBase, k_max: int) -> l
         f = [jet(e) for e in drift]
         G = sp.Matrix(system.G)
         fields = [[jet(e) for e in G[:, j]] for j in range(G.cols)]
-    except _NoSeries:
+    except NoSeries:
         return None
     at0 = {v: 0 for v in y}
     out = []

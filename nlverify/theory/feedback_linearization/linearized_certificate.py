@@ -35,7 +35,7 @@ import sympy as sp
 from flint import fmpq
 
 from nlverify.symbols.names import as_sympy
-from nlverify.exact.ldl import ldl_factors
+from nlverify.exact.ldl import positive_definite
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem, exact_constant, jacobian_at_x0
 from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.feedback_linearization.conditions import feedback_linearization
@@ -176,15 +176,9 @@ def lyapunov_matrix(A: sp.MatrixBase, Q: sp.MatrixBase | None = None) -> sp.Immu
 
 
 def _positive_definite(P: sp.MatrixBase) -> tuple[bool, str]:
-    Q = [[fmpq(int(sp.Rational(P[i, j]).p), int(sp.Rational(P[i, j]).q)) for j in range(P.cols)]
-         for i in range(P.rows)]
-    factors, bad = ldl_factors(Q)
-    if factors is None:
-        return False, f"exact LDL^T meets a non-positive pivot at row {bad}: P is not positive definite"
-    _, D = factors
-    if any(d <= 0 for d in D):
-        return False, "exact LDL^T has a zero pivot: P is only semidefinite"
-    return True, f"exact LDL^T over QQ: pivots {[str(d) for d in D]} all > 0, so P is positive definite"
+    # transitional: theory/regions still imports this name until its split lands (then it goes)
+    decision = positive_definite(P)
+    return decision.holds is True, decision.reason
 
 
 def brunovsky_closed_loop(degrees: Sequence[int], K: sp.MatrixBase) -> sp.Matrix:
@@ -275,7 +269,8 @@ def linearized_certificate(system: AffineSystem, u: sp.MatrixBase | sp.Expr, clo
     P = lyapunov_matrix(A_cl)
     if P is None:
         return LinearizedCertificate(None, None, "the Lyapunov equation has no unique solution", "", **base)
-    pd, pwhy = _positive_definite(P)
+    decision = positive_definite(P)
+    pd, pwhy = decision.holds is True, decision.reason
     base.update(P=P, P_positive=pwhy)
     if not pd:  # cannot happen for a Hurwitz A_cl; kept as a guard, never a pass
         return LinearizedCertificate(None, None, "P is not positive definite", pwhy, **base)

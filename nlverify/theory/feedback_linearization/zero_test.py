@@ -7,7 +7,7 @@ expression zero?". ``ZeroTester`` answers with a proof or not at all:
 - identically zero near x0: an identity (``expand``/``cancel``, then ``simplify``), at the
   parameter values;
 - not identically zero near x0: a non-zero exact Taylor coefficient of t -> e(x0 + t d) at t = 0
-  for a rational direction d (``_TruncatedSeries``). A function analytic at x0 with a non-zero
+  for a rational direction d (``TruncatedSeries``). A function analytic at x0 with a non-zero
   Taylor coefficient cannot vanish on a neighbourhood of x0;
 - otherwise None (undecided), with a numerical hint at most.
 """
@@ -24,7 +24,7 @@ from nlverify.theory.feedback_linearization.affine_system import AffineSystem
 from nlverify.exact.decide import decide_zero
 from nlverify.theory.feedback_linearization.lie import tidy
 
-__all__ = ["ZeroTester", "decide_constant", "format_point", "prove_identities"]
+__all__ = ["ZeroTester", "NoSeries", "TruncatedSeries", "decide_constant", "format_point", "prove_identities"]
 
 
 def _witness_points(system: AffineSystem, count: int = 3, seed: int = 20261213) -> list[dict]:
@@ -104,8 +104,8 @@ class ZeroTester:
         for d in self.directions:
             line = {x: (self.x0[x], d[x]) for x in self.system.states}
             try:
-                coeffs = _TruncatedSeries(line, self.TAYLOR_ORDER).of(numeric)
-            except _NoSeries:
+                coeffs = TruncatedSeries(line, self.TAYLOR_ORDER).of(numeric)
+            except NoSeries:
                 coeffs = self._coefficients_by_differentiation(numeric, d)
             for j, value in enumerate(coeffs):
                 if decide_constant(value) is False:
@@ -129,17 +129,17 @@ class ZeroTester:
         return out
 
 
-class _NoSeries(Exception):
+class NoSeries(Exception):
     """The expression uses something the truncated-series evaluator does not handle."""
 
 
-class _TruncatedSeries:
+class TruncatedSeries:
     """Exact Taylor coefficients c_0..c_K of t -> e(x0 + t d), by truncated power-series arithmetic.
 
     Far cheaper than differentiating K times (which swells the expression): every node of the
     tree becomes K + 1 exact coefficients, combined by the standard recurrences (products by
     Cauchy sums; a^p, exp, log, sin/cos by their ODE recurrences, which need a_0 != 0 for a^p
-    with non-integer or negative p and for log; a zero a_0 there raises ``_NoSeries``).
+    with non-integer or negative p and for log; a zero a_0 there raises ``NoSeries``).
     """
 
     def __init__(self, line: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]], order: int) -> None:
@@ -179,7 +179,7 @@ class _TruncatedSeries:
         if e.is_Pow:
             base, p = e.args
             if not p.is_number:
-                raise _NoSeries
+                raise NoSeries
             a = self.of(base)
             if p.is_Integer and p >= 0:
                 out, power, k = self.const(1), a, int(p)
@@ -216,14 +216,14 @@ class _TruncatedSeries:
                 for k in range(1, self.K + 1):
                     b.append(sp.Rational(1, k) * sum((j * a[j] * q[k - j] for j in range(1, k + 1)), sp.Integer(0)))
                 return b
-        raise _NoSeries
+        raise NoSeries
 
     def mul(self, a, b):
         return [sum((a[j] * b[k - j] for j in range(k + 1)), sp.Integer(0)) for k in range(self.K + 1)]
 
     def power(self, a, p):
         if decide_constant(a[0]) is not False:
-            raise _NoSeries
+            raise NoSeries
         b = [a[0] ** p]
         for k in range(1, self.K + 1):
             b.append(sum((((p + 1) * j - k) * a[j] * b[k - j] for j in range(1, k + 1)), sp.Integer(0)) / (k * a[0]))
@@ -244,7 +244,7 @@ class _TruncatedSeries:
 
     def log(self, a):
         if decide_constant(a[0]) is not False:
-            raise _NoSeries
+            raise NoSeries
         b = [sp.log(a[0])]
         for k in range(1, self.K + 1):
             b.append((a[k] - sp.Rational(1, k) * sum((j * b[j] * a[k - j] for j in range(1, k)), sp.Integer(0))) / a[0])

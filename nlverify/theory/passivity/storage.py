@@ -8,27 +8,25 @@
 - Control-affine plants with a given storage H and output y = h(x): Ḣ − uᵀy = L_f H +
   (L_G H − hᵀ) u, so passivity needs L_G H = hᵀ (symbolic identity) and −L_f H ≥ δ‖h‖²
   (term-by-term sign).
-- LTI plants (KYP / positive-real lemma): H = ½ xᵀ P x with BᵀP = C exactly and
-  ½(AᵀP + PA) + δ CᵀC ⪯ 0, P ≻ 0. The affine family {P: PB = Cᵀ} is parametrized exactly over
-  the rationals; cvxpy + Clarabel searches the free parameters, the result is rounded to
-  rationals and then checked exactly (LDLᵀ): a solver's answer alone never passes.
+- LTI plants (KYP / positive-real lemma): ``certify.kyp``, where the solver boundary is.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from fractions import Fraction
 
-import numpy as np
 import sympy as sp
 
 
+from nlverify.exact.decide import nonzero_somewhere
+from nlverify.exact.eigen import largest_shift
+from nlverify.exact.ldl import positive_semidefinite
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr, format_matrix
 
-__all__ = ["PassivityResult", "exact_psd", "nonnegative", "el_passivity", "affine_passivity", "lti_passivity"]
+__all__ = ["PassivityResult", "nonnegative", "el_passivity", "affine_passivity"]
 
 
 @dataclass(frozen=True)
@@ -38,36 +36,8 @@ class PassivityResult:
     evidence: dict = field(default_factory=dict)
 
 
-def exact_psd(M: sp.MatrixBase) -> bool | None:
-    """Symmetric rational M ⪰ 0, decided by exact LDLᵀ with the zero-pivot rule (None if not rational)."""
-    A = sp.Matrix(M)
-    if not all(e.is_Rational for e in A):
-        return None
-    if A != A.T:
-        return False
-    n = A.rows
-    for k in range(n):
-        p = A[k, k]
-        if p < 0:
-            return False
-        if p == 0:
-            if any(A[k, j] != 0 for j in range(k + 1, n)):
-                return False
-            continue
-        for i in range(k + 1, n):
-            f = A[i, k] / p
-            for j in range(k + 1, n):
-                A[i, j] -= f * A[k, j]
-    return True
-
-
-def exact_pd(M: sp.MatrixBase) -> bool | None:
-    A = sp.Matrix(M)
-    if not all(e.is_Rational for e in A):
-        return None
-    if A != A.T:
-        return False
-    return all(A[:k, :k].det() > 0 for k in range(1, A.rows + 1))
+def _psd(M: sp.MatrixBase) -> bool | None:
+    return positive_semidefinite(M).holds
 
 
 def nonnegative(expr: sp.Expr) -> bool | None:
@@ -87,32 +57,6 @@ def nonnegative(expr: sp.Expr) -> bool | None:
 def _sym(M: sp.MatrixBase) -> sp.Matrix:
     M = sp.Matrix(M)
     return (M + M.T) / 2
-
-
-def _largest_delta(M: sp.Matrix, W: sp.Matrix, steps: int = 40) -> sp.Rational | None:
-    """The largest δ > 0 (to bisection accuracy) with M − δ W ⪰ 0, each step decided exactly."""
-    if not exact_psd(M):
-        return None
-    good, bad = sp.Integer(0), sp.Integer(1)
-    for _ in range(60):
-        if not exact_psd(M - bad * W):
-            break
-        good, bad = bad, bad * 2
-    else:
-        return good
-    for _ in range(steps):
-        mid = (good + bad) / 2
-        if exact_psd(M - mid * W):
-            good = mid
-        else:
-            bad = mid
-    if not good > 0:
-        return None
-    for den in (1, 10, 100, 1000, 10**4, 10**6):  # prefer a short rational that still passes
-        short = sp.Rational(Fraction(int(good.p), int(good.q)).limit_denominator(den))
-        if short >= good * (1 - sp.Rational(1, 10**6)) and exact_psd(M - short * W):
-            return short
-    return good
 
 
 def _viscous_part(F: sp.Matrix, q, dq) -> tuple[sp.Matrix, sp.Matrix]:
@@ -165,7 +109,7 @@ def el_passivity(el: ELData, numeric, prop: str = "passive", delta: sp.Rational 
                                "dH/dt - u'y + delta |u|^2 = delta |u|^2 > 0 for any delta > 0", evidence)
     W = sp.Matrix(el.B) * sp.Matrix(el.B).T
     if prop == "passive":
-        psd = exact_psd(R)
+        psd = _psd(R)
         if psd and f_ok:
             return PassivityResult(True, "passive u -> B'dq with H = total energy: dH/dt = u'y - d, d >= 0 "
                                    "(R's symmetric part PSD, exact LDL'; friction power >= 0)", evidence)
@@ -174,17 +118,17 @@ def el_passivity(el: ELData, numeric, prop: str = "passive", delta: sp.Rational 
         return PassivityResult(None, "could not prove the dissipation d(dq) >= 0", evidence)
     # OSP
     if delta is None:
-        found = _largest_delta(R, W)
+        found = largest_shift(R, W)
         if found is None:
             # no δ > 0 at all iff R ⪰ 0 has a null vector v with B'v ≠ 0 (exact nullspace)
-            null_hits = exact_psd(R) and any(any(e != 0 for e in sp.Matrix(el.B).T * v) for v in R.nullspace())
-            if friction == 0 and (null_hits or exact_psd(R) is False):
+            null_hits = _psd(R) and any(any(e != 0 for e in sp.Matrix(el.B).T * v) for v in R.nullspace())
+            if friction == 0 and (null_hits or _psd(R) is False):
                 return PassivityResult(False, "no delta > 0 with R - delta B B' PSD: no output strict passivity "
                                        "with this storage", evidence)
             return PassivityResult(None, "could not find delta > 0 with R - delta B B' PSD", evidence)
         delta = found
     evidence["delta"] = format_expr(delta)
-    psd = exact_psd(R - delta * W)
+    psd = _psd(R - delta * W)
     if psd and f_ok:
         return PassivityResult(True, f"output strictly passive with delta_o = {delta}: R - delta B B' PSD "
                                "(exact LDL'), friction power >= 0", evidence)
@@ -204,7 +148,7 @@ def affine_passivity(model: Model, storage: sp.Expr, prop: str, delta: sp.Ration
     h = model.numeric(plant.outputs)
     evidence = {"storage": format_expr(storage), "LfH": format_expr(Lf), "LgH": format_matrix(LG)}
     mismatch = (LG - h.T).applyfunc(sp.simplify)
-    if mismatch != sp.zeros(1, plant.m) and not _nonzero_somewhere(mismatch, plant.states):
+    if mismatch != sp.zeros(1, plant.m) and not nonzero_somewhere(mismatch, plant.states):
         return PassivityResult(None, "could not decide whether L_G H = h'", evidence)
     if mismatch != sp.zeros(1, plant.m):
         # dH/dt - u'y = L_f H + (L_G H - h') u: where the bracket is nonzero a large u makes it
@@ -226,125 +170,3 @@ def affine_passivity(model: Model, storage: sp.Expr, prop: str, delta: sp.Ration
     return PassivityResult(None, f"could not prove {format_expr(d)} >= 0", evidence)
 
 
-def _nonzero_somewhere(M: sp.MatrixBase, states) -> bool:
-    """Proof that M is not identically zero: an exact nonzero value at some rational point."""
-    from nlverify.exact.decide import decide_zero
-
-    for k in range(1, 6):
-        point = {x: sp.Rational(k * (i + 2), 7 + i) for i, x in enumerate(states)}
-        for e in M:
-            value = as_sympy(e).xreplace(point)
-            if value.is_number and decide_zero(value) is False:
-                return True
-    return False
-
-
-def lti_passivity(model: Model, prop: str, delta: sp.Rational | None) -> PassivityResult:
-    """KYP for dx/dt = A x + B u, y = C x (no feedthrough)."""
-    data = model.plant.structure
-    A, B = sp.Matrix(model.numeric(data.A)), sp.Matrix(model.numeric(data.B))
-    if data.C is None:
-        return PassivityResult(None, "the plant has no output matrix C")
-    C = sp.Matrix(model.numeric(data.C))
-    n, m = A.rows, B.cols
-    if C.rows != m:
-        return PassivityResult(None, f"passivity needs as many outputs as inputs ({C.rows} vs {m})")
-    if prop == "isp":
-        return PassivityResult(False, "no feedthrough (D = 0): at x = 0 the ISP inequality 0 <= -delta |u|^2 fails")
-    if not all(e.is_Rational for e in list(A) + list(B) + list(C)):
-        return PassivityResult(None, "KYP check needs rational A, B, C")
-    # P symmetric, P B = C' exactly: solve the linear equations over Q
-    syms = {}
-    P = sp.zeros(n, n)
-    for i in range(n):
-        for j in range(i, n):
-            s = sp.Symbol(f"p{i}{j}")
-            syms[(i, j)] = s
-            P[i, j] = P[j, i] = s
-    unknowns = list(syms.values())
-    eqs = list(P * B - C.T)
-    sol = sp.linsolve(eqs, unknowns)
-    if sol == sp.EmptySet:
-        return PassivityResult(False, "no symmetric P with P B = C': by the positive-real lemma no quadratic storage "
-                               "exists (for a minimal realization: not passive)")
-    (values,) = sol
-    Pgen = P.xreplace(dict(zip(unknowns, values)))
-    free = sorted(Pgen.free_symbols, key=lambda s: s.name)
-    dlt = sp.Integer(0) if prop == "passive" else delta
-    if prop == "osp" and dlt is None:
-        dlt = None
-    evidence: dict = {"method": "KYP: P = P', P B = C' (exact), P > 0, (A'P + PA)/2 + delta C'C <= 0"}
-
-    def kyp(Pm, d):
-        return (A.T * Pm + Pm * A) / 2 + d * C.T * C
-
-    if dlt is not None:
-        # a diagonal entry of the KYP matrix that no free parameter touches and that is positive
-        # refutes the inequality for every admissible P: no quadratic storage exists
-        K = kyp(Pgen, dlt)
-        for i in range(n):
-            entry = sp.simplify(K[i, i])
-            if entry.is_number and entry > 0:
-                evidence["refuting_entry"] = f"KYP matrix [{i}, {i}] = {entry} > 0 for every P with P B = C'"
-                return PassivityResult(False, f"no quadratic storage: the KYP matrix has the diagonal entry {entry} "
-                                       "> 0 whatever P (for a minimal realization: the property fails)", evidence)
-    if free:
-        Pnum = _kyp_sdp(A, B, C, Pgen, free, 0 if dlt is None else float(dlt), prop == "osp" and dlt is None)
-        if Pnum is None:
-            return PassivityResult(None, "the SDP solver found no KYP certificate (inconclusive)", evidence)
-        vals, d_found = Pnum
-        if dlt is None:
-            dlt = sp.Rational(Fraction(d_found * (1 - 1e-6)).limit_denominator(10**6))
-        Pr = None
-        # the optimum often sits on the boundary (a singular KYP matrix), where only the right
-        # rational passes: try roundings from coarse (small denominators) to fine
-        for den in (1, 2, 10, 100, 1000, 10**4, 10**6, 10**9):
-            trial = Pgen.xreplace({s: sp.Rational(Fraction(float(v)).limit_denominator(den)) for s, v in zip(free, vals)})
-            if exact_pd(trial) and exact_psd(-kyp(trial, dlt)):
-                Pr = trial
-                break
-        if Pr is None:
-            Pr = Pgen.xreplace({s: sp.Rational(Fraction(float(v)).limit_denominator(10**9)) for s, v in zip(free, vals)})
-    else:
-        Pr = Pgen
-        if dlt is None:
-            K0 = kyp(Pr, 0)
-            dlt = _largest_delta(-K0, C.T * C)
-            if dlt is None:
-                return PassivityResult(None, "no delta > 0 found for OSP", evidence)
-    evidence.update({"P": format_matrix(Pr), "delta": format_expr(dlt), "storage": "x' P x / 2"})
-    pd, nsd = exact_pd(Pr), exact_psd(-kyp(Pr, dlt))
-    if pd and nsd:
-        what = "passive" if prop == "passive" else f"output strictly passive with delta_o = {dlt}"
-        return PassivityResult(True, f"{what}: rational KYP certificate checked exactly (P > 0 and KYP matrix <= 0 "
-                               "by exact LDL')", evidence)
-    if not free and (pd is False or nsd is False) and prop == "passive":
-        return PassivityResult(False, "the unique P with P B = C' fails P > 0 or the KYP inequality: no quadratic "
-                               "storage (for a minimal realization: not passive)", evidence)
-    return PassivityResult(None, "the rounded certificate did not pass the exact check (inconclusive)", evidence)
-
-
-def _kyp_sdp(A, B, C, Pgen, free, delta: float, maximize_delta: bool):
-    """Search the free parameters of P (a hint only; the caller checks exactly)."""
-    import cvxpy as cp
-
-    n = A.rows
-    z = cp.Variable(len(free))
-    d = cp.Variable() if maximize_delta else delta
-    base = np.array(Pgen.xreplace({s: 0 for s in free}).evalf(), dtype=float)
-    parts = [np.array(Pgen.diff(s).evalf(), dtype=float) for s in free]
-    P = base + sum(z[i] * parts[i] for i in range(len(free)))
-    Af, Cf = np.array(A.evalf(), dtype=float), np.array(C.evalf(), dtype=float)
-    K = (Af.T @ P + P @ Af) / 2 + d * (Cf.T @ Cf)
-    t1, t2 = cp.Variable(), cp.Variable()
-    cons = [P - t1 * np.eye(n) >> 0, -K - t2 * np.eye(n) >> 0, t1 <= 1, t2 <= 1]
-    if maximize_delta:
-        cons.append(d <= 1e6)
-    objective = cp.Maximize(t1 + t2 + (d if maximize_delta else 0))
-    try:
-        cp.Problem(objective, cons).solve(solver=cp.CLARABEL)
-    except Exception:
-        return None
-    if z.value is None:
-        return None
-    return list(z.value), (float(d.value) if maximize_delta else delta)

@@ -1,0 +1,46 @@
+"""The model's closed loop as a ``PolynomialLoop``: polynomial or rational as it stands, or with
+sin/cos of its states recast (``certify.trig``) when the claim asks for it."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import sympy as sp
+
+from nlverify.certify.loop import NotPolynomial, PolynomialLoop, loop_from_field
+from nlverify.certify.trig import trig_loop
+from nlverify.model.system import Model
+from nlverify.symbols.names import as_sympy
+
+__all__ = ["polynomial_loop"]
+
+
+def polynomial_loop(model: Model, *, recast_trig: bool = False) -> PolynomialLoop:
+    """The model's closed loop (or its plant, when it has no inputs) as a ``PolynomialLoop``.
+
+    ``recast_trig``: a loop with sin/cos of its states that is not rational is lifted by
+    ``certify.trig.trig_loop`` (s_j = sin theta_j, v_j = 1 - cos theta_j) instead of refused."""
+    loop = model.closed_loop
+    if loop is not None:
+        states, field, point = loop.states, loop.f, loop.equilibrium
+    elif model.plant.m == 0:
+        states, field, point = model.plant.states, model.plant.f, model.plant.equilibrium
+    else:
+        raise NotPolynomial("the spec has no controller, so there is no closed loop to certify")
+    shift = []
+    for s, v in zip(states, point):
+        value = sp.nsimplify(model.numeric(as_sympy(v)))
+        if not value.is_Rational:
+            raise NotPolynomial(f"the equilibrium value {s.name} = {value} is not rational; "
+                                "the exact engine shifts coordinates by rationals only")
+        shift.append(Fraction(int(value.p), int(value.q)))
+    exprs = [model.numeric(as_sympy(e)) for e in field]
+    try:
+        return loop_from_field(states, exprs, shift)
+    except NotPolynomial as exc:
+        if not recast_trig or not any(e.has(sp.sin, sp.cos) for e in exprs):
+            raise
+        try:
+            return trig_loop(states, exprs, shift)
+        except NotPolynomial as why:
+            raise NotPolynomial(f"{exc}; the sin/cos recast does not apply either: {why}") from None
