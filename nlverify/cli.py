@@ -92,7 +92,10 @@ def check(
     from nlverify.pipeline import verify_files
     from nlverify.report.terminal import render_table, safe_text
 
-    report = verify_files(files, document=report_dir is not None, timeout=timeout)
+    describe = None
+    if report_dir is not None:
+        from nlverify.report.document import describe_model as describe
+    report = verify_files(files, describe=describe, timeout=timeout)
     for design in report.designs:
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {safe_text(design.spec_error)}", err=True)
@@ -143,7 +146,9 @@ def report(
     """
     from nlverify.pipeline import verify_files
 
-    result = verify_files(_spec_files(paths), document=True, timeout=timeout)
+    from nlverify.report.document import describe_model
+
+    result = verify_files(_spec_files(paths), describe=describe_model, timeout=timeout)
     for design in result.designs:
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {design.spec_error}", err=True)

@@ -9,9 +9,10 @@ from __future__ import annotations
 import signal
 import time
 import traceback
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from nlverify.version import __version__
 from nlverify.claims.registry import TABLE, Finding, lookup
@@ -22,6 +23,10 @@ from nlverify.spec.loader import Spec, read_spec
 
 __all__ = ["load_spec", "status_of", "check_claim", "verify_spec", "verify_file", "verify_files",
            "collect_spec_files", "ClaimTimeout"]
+
+
+#: Prepares what a design report shows of a model (``report.document.describe_model``).
+Describe = Callable[[Any], Any]
 
 
 def load_spec(path: Path | str, display: str | None = None) -> Spec:
@@ -125,15 +130,14 @@ def check_claim(spec: Spec, claim: Claim, *, timeout: float | None = None) -> Cl
                        evidence=evidence, seconds=time.perf_counter() - start, artifacts=artifacts)
 
 
-def verify_spec(spec: Spec, *, document: bool = False, timeout: float | None = None) -> DesignResult:
-    """Check every claim; with ``document``, also prepare what a design report shows of the model."""
+def verify_spec(spec: Spec, *, describe: Describe | None = None, timeout: float | None = None) -> DesignResult:
+    """Check every claim; with ``describe`` (the report's ``describe_model``), also prepare what a
+    design report shows of the model (handed in, so the pipeline does not depend on the report)."""
     model = spec.model
     prepared = None
-    if document:
-        from nlverify.report.document import describe_model
-
+    if describe is not None:
         try:
-            prepared = describe_model(model)
+            prepared = describe(model)
         except Exception:  # the report then lacks its equations; the verdicts must not suffer
             prepared = None
     claims = tuple(check_claim(spec, claim, timeout=timeout) for claim in spec.claims)
@@ -148,7 +152,7 @@ def verify_spec(spec: Spec, *, document: bool = False, timeout: float | None = N
     )
 
 
-def verify_file(path: Path, display: str | None = None, *, document: bool = False,
+def verify_file(path: Path, display: str | None = None, *, describe: Describe | None = None,
                 timeout: float | None = None) -> DesignResult:
     """Check one spec file; a spec error becomes a result with ``spec_error`` set."""
     display = display or str(path)
@@ -163,7 +167,7 @@ def verify_file(path: Path, display: str | None = None, *, document: bool = Fals
         return DesignResult(name=path.stem, file=display, title=path.stem,
                             spec_error=f"{display}: internal error while reading the spec: "
                                        f"{type(exc).__name__}: {exc} (please report this with the spec)")
-    return verify_spec(spec, document=document, timeout=timeout)
+    return verify_spec(spec, describe=describe, timeout=timeout)
 
 
 def collect_spec_files(paths: Iterable[Path]) -> list[Path]:
@@ -177,7 +181,7 @@ def collect_spec_files(paths: Iterable[Path]) -> list[Path]:
     return files
 
 
-def verify_files(paths: Iterable[Path], *, document: bool = False, timeout: float | None = None) -> Report:
+def verify_files(paths: Iterable[Path], *, describe: Describe | None = None, timeout: float | None = None) -> Report:
     """Check every spec; ``timeout`` stops any one claim after that many seconds (inconclusive)."""
     return Report(version=__version__,
-                  designs=tuple(verify_file(p, document=document, timeout=timeout) for p in paths))
+                  designs=tuple(verify_file(p, describe=describe, timeout=timeout) for p in paths))

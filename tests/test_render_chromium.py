@@ -126,10 +126,11 @@ def assert_not_blank(png: Path) -> None:
 def fresh_report(tmp_path_factory) -> Path:
     """A report generated now from a shipped spec (the code under test, not a committed file)."""
     from nlverify.pipeline import verify_files
+    from nlverify.report.document import describe_model
     from nlverify.report.index import write_reports
 
     out = tmp_path_factory.mktemp("fresh")
-    report = verify_files([ROOT / "specs" / "pendulum-pd.toml"], document=True)
+    report = verify_files([ROOT / "specs" / "pendulum-pd.toml"], describe=describe_model)
     write_reports(report, out, "test")
     return out / "pendulum-pd.html"
 

@@ -11,6 +11,7 @@ import pytest
 import sympy as sp
 
 from nlverify.pipeline import verify_files
+from nlverify.report.document import describe_model
 from nlverify.report.html import node_html
 from nlverify.report.index import write_reports
 from nlverify.report.mathml import expr_latex, expr_mathml, parse_math
@@ -88,7 +89,7 @@ def written(tmp_path_factory):
     specs.mkdir()
     (specs / "good.toml").write_text(GOOD, encoding="utf-8")
     (specs / "broken.toml").write_text(BROKEN, encoding="utf-8")
-    report = verify_files(sorted(specs.glob("*.toml")), document=True)
+    report = verify_files(sorted(specs.glob("*.toml")), describe=describe_model)
     out = base / "out"
     write_reports(report, out, "nlverify report specs -o out/")
     return report, out
@@ -300,7 +301,7 @@ def test_report_command_exits_1_on_a_failing_claim(tmp_path):
 def test_two_specs_with_one_design_name_get_two_reports(tmp_path):
     for i in (1, 2):
         (tmp_path / f"s{i}.toml").write_text(SMALL.format(a=float(i)), encoding="utf-8")
-    report = verify_files(sorted(tmp_path.glob("*.toml")), document=True)
+    report = verify_files(sorted(tmp_path.glob("*.toml")), describe=describe_model)
     write_reports(report, tmp_path / "out", "test")
     assert (tmp_path / "out" / "small.html").is_file() and (tmp_path / "out" / "small-2.html").is_file()
     index = (tmp_path / "out" / "index.html").read_text(encoding="utf-8")
