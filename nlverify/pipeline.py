@@ -11,6 +11,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -113,6 +114,7 @@ def check_claim(spec: Spec, claim: Claim, *, timeout: float | None = None) -> Cl
         if finding.reason and finding.holds is None:
             evidence.setdefault("reason", finding.reason)
         artifacts = finding.artifacts
+        certificates = tuple(replace(c, claim=claim.id) for c in finding.certificates)
         if finding.inconsistency is not None:
             status, summary = Status.ERROR, f"inconsistency: {finding.inconsistency} (please report this with the spec)"
     except ClaimTimeout:
@@ -120,14 +122,15 @@ def check_claim(spec: Spec, claim: Claim, *, timeout: float | None = None) -> Cl
         status = Status.INCONCLUSIVE
         summary = f"stopped by --timeout after {timeout:g} s, before the engine reached a verdict"
         evidence = {"reason": "stopped by --timeout"}
-        artifacts = {}
+        artifacts, certificates = {}, ()
     except Exception as exc:  # an engine bug must not take the other claims down
         status = Status.ERROR
         summary = f"internal error: {type(exc).__name__}: {exc} (please report this with the spec)"
         evidence = {"traceback": traceback.format_exc(limit=8)}
-        artifacts = {}
+        artifacts, certificates = {}, ()
     return ClaimResult(id=claim.id, kind=claim.kind, status=status, summary=summary,
-                       evidence=evidence, seconds=time.perf_counter() - start, artifacts=artifacts)
+                       evidence=evidence, seconds=time.perf_counter() - start, artifacts=artifacts,
+                       certificates=certificates if status is Status.PASS else ())
 
 
 def verify_spec(spec: Spec, *, describe: Describe | None = None, timeout: float | None = None) -> DesignResult:
@@ -142,14 +145,48 @@ def verify_spec(spec: Spec, *, describe: Describe | None = None, timeout: float 
             prepared = None
     claims = tuple(check_claim(spec, claim, timeout=timeout) for claim in spec.claims)
     if any("ensemble" in c.artifacts for c in claims):
-        # simulated runs must not contradict a certificate another claim proved (else: error)
-        from nlverify.simulate.crosscheck import cross_check
-
         claims = cross_check(model, claims)
     return DesignResult(
         name=model.design.name, file=model.file, title=model.design.title,
         claims=claims, source=model.design.source, sha256=model.sha256, document=prepared,
     )
+
+
+def cross_check(model, claims: tuple[ClaimResult, ...]) -> tuple[ClaimResult, ...]:
+    """Simulated runs must not contradict a certificate another claim proved: a contradiction
+    turns the simulation claim into an ``error`` (one of the two results is wrong). Runs with
+    sampled parameters are not checked: a certificate holds for the nominal values."""
+    from nlverify.simulate.crosscheck import check_certificate
+
+    certificates = [c for result in claims for c in result.certificates]
+    if not certificates:
+        return claims
+    out = []
+    for result in claims:
+        if "ensemble" not in result.artifacts or result.status is Status.ERROR:
+            out.append(result)
+            continue
+        evidence = dict(result.evidence)
+        if result.artifacts.get("sampled"):
+            evidence["cross_check"] = ("not cross-checked against the certificates of claims "
+                                       + ", ".join(dict.fromkeys(c.claim for c in certificates))
+                                       + ": parameters are sampled, and a certificate holds for the nominal values")
+            out.append(replace(result, evidence=evidence))
+            continue
+        artifacts = dict(result.artifacts)
+        status, summary = result.status, result.summary
+        for cert in certificates:
+            checked = check_certificate(model, artifacts["ensemble"], artifacts.get("trace"), cert)
+            if checked is None:
+                continue
+            evidence[f"cross_check_{cert.claim}"] = checked.evidence
+            if checked.trace is not None:
+                artifacts["trace"] = checked.trace
+            if not checked.consistent:
+                status, summary = Status.ERROR, checked.summary
+                break
+        out.append(replace(result, status=status, summary=summary, evidence=evidence, artifacts=artifacts))
+    return tuple(out)
 
 
 def verify_file(path: Path, display: str | None = None, *, describe: Describe | None = None,

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 from typing import Any
 
+from nlverify.proof import Certificate
+
 __all__ = ["Status", "ExitCode", "ClaimResult", "DesignResult", "Report"]
 
 
@@ -53,6 +55,8 @@ class ClaimResult:
     seconds: float = 0.0
     #: Data only the HTML/Markdown figures read (simulated trajectories); not part of JSON/JUnit.
     artifacts: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    #: The Lyapunov certificates the claim proved (``proof.Certificate``), for the cross-check.
+    certificates: tuple[Certificate, ...] = field(default=(), compare=False, repr=False)
 
 
 @dataclass(frozen=True)

@@ -202,3 +202,26 @@ def test_lasalle_on_an_eight_state_chain_with_a_free_mode(tmp_path):
     c = result(spec(tmp_path, '"p1", "p2", "p3", "p4", "v1", "v2", "v3", "v4"', f,
                     f'property = "GAS"\nmethod = "template"\ntemplate = "{template}"\n'))
     assert c.status.label != "pass"
+
+
+def test_the_proven_certificate_reaches_the_simulation_cross_check_as_an_object(tmp_path):
+    # a shifted equilibrium: x1' = -(x1 - 1), x2' = -x2 + (x1 - 1)^2 has its rest point
+    # at (1, 0); the SOS V lives in e = X - X0, and the certificate handed over must be V(X - X0)
+    import sympy as sp
+
+    path = tmp_path / "t.toml"
+    path.write_text(HEAD.format(states='"x1", "x2"', f='"-(x1 - 1)", "-x2 + (x1 - 1)^2"')
+                    + 'equilibrium = [1, 0]\n'
+                    + '\n[[claims]]\nid = "c"\nkind = "lyapunov"\nproperty = "GAS"\nmethod = "sos"\ndegree = 4\n'
+                    + '\n[[claims]]\nid = "sim"\nkind = "simulation"\nexpect = "converges"\nt_final = 20.0\n'
+                    + 'initial = { random = 8, box = [[-2, 4], [-3, 3]], seed = 2 }\n')
+    design = verify_files([path]).designs[0]
+    lyap, sim = design.claims
+    assert lyap.status.label == "pass", lyap.summary
+    (cert,) = lyap.certificates
+    x1, x2 = cert.states
+    assert cert.level is None and cert.claim == "c"
+    # V(X0) = 0 exactly and V > 0 at a point away from it: the V of the error coordinates, moved back
+    assert cert.V.xreplace({x1: 1, x2: 0}) == 0 and cert.V.xreplace({x1: 2, x2: 1}) > 0
+    assert sp.Poly(cert.V, x1, x2).total_degree() <= 4
+    assert sim.status.label == "pass" and sim.evidence["cross_check_c"]["verdict"].startswith("consistent")

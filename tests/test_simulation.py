@@ -292,23 +292,31 @@ initial = { random = 200, box = [[-1, 1], [-1, 1], [-1, 1], [-1, 1]], seed = 1 }
 
 # -- cross-checks against certificates proven by other claims -----------------------------------------
 
-def _with_certificate(tmp_path, V: str, region=None):
-    from nlverify.pipeline import verify_spec
+def _with_certificate(tmp_path, V: str, level=None, states=None):
+    """The pendulum's simulation claim, cross-checked against a certificate another claim "proved"
+    (a stub claim result carrying it as the object the pipeline hands over)."""
+    import sympy as sp
+
+    from nlverify.pipeline import cross_check, verify_spec
+    from nlverify.proof import Certificate, Decrease
     from nlverify.results import ClaimResult
-    from nlverify.simulate.crosscheck import cross_check
+    from nlverify.symbols.parse import parse_expression
 
     spec = load_spec(write(tmp_path, PENDULUM.replace("certificate = {{ V = \"{V}\"{level} }}\n", "")
                            .replace("{{", "{").replace("}}", "}")))
     (sim,) = verify_spec(spec).claims
-    evidence = {"V": V, "Vdot": "-d*x2^2"}
-    if region is not None:
-        evidence["region"] = region
-    lyap = ClaimResult("lyap", "lyapunov_stub", Status.PASS, "certified", evidence)
+    loop = spec.model.closed_loop or spec.model.plant
+    states = tuple(loop.states) if states is None else states
+    names = {s.name: s for s in states}
+    expr = spec.model.numeric(parse_expression(V, {**names, **{p.name: p for p in spec.model.parameters}}))
+    cert = Certificate(expr, states, Decrease.GLOBAL if level is None else Decrease.SUBLEVEL,
+                       None if level is None else sp.Rational(level), "stub", "lyap")
+    lyap = ClaimResult("lyap", "lyapunov_stub", Status.PASS, "certified", {"V": V}, certificates=(cert,))
     return cross_check(spec.model, (lyap, sim))[1]
 
 
 def test_simulation_agrees_with_a_true_certificate(tmp_path):
-    sim = _with_certificate(tmp_path, "x2^2/2 + 1 - cos(x1) + k*x1^2/2", region={"level": "2"})
+    sim = _with_certificate(tmp_path, "x2^2/2 + 1 - cos(x1) + k*x1^2/2", level=2)
     assert sim.status is Status.PASS
     assert sim.evidence["cross_check_lyap"]["verdict"].startswith("consistent")
     assert sim.artifacts["trace"].V is not None and sim.artifacts["trace"].level_set is not None
@@ -322,8 +330,13 @@ def test_simulation_contradicting_a_certificate_is_an_error(tmp_path):
     assert sim.evidence["cross_check_lyap"]["verdict"] == "contradicted"
 
 
-def test_unreadable_region_is_not_a_false_alarm(tmp_path):
-    sim = _with_certificate(tmp_path, "x1^2 + x2^2/100", region="a funnel around the origin")
+def test_a_certificate_over_other_states_is_not_a_false_alarm(tmp_path):
+    # the certificate speaks of another loop's states (e.g. a proof in error coordinates that was
+    # not mapped back): nothing to compare, so no check rather than a false alarm
+    import sympy as sp
+
+    other = (sp.Symbol("y1", real=True), sp.Symbol("y2", real=True))
+    sim = _with_certificate(tmp_path, "y1^2 + y2^2/100", states=other)
     assert sim.status is Status.PASS and "cross_check_lyap" not in sim.evidence
 
 

@@ -19,11 +19,12 @@ import numpy as np
 from nlverify.certify.conditions import Setup
 from nlverify.exact.rational import q
 from nlverify.certify.loop import PolynomialLoop
-from nlverify.certify.poly import poly_from_terms
+from nlverify.certify.poly import poly_from_terms, poly_to_expr
 from nlverify.certify.verify import Candidate
+from nlverify.proof import Certificate, Decrease
 
 __all__ = ["FORMAT", "certificate_data", "write_certificate", "read_certificate", "CertificateFileError",
-           "setup_data", "recast_data", "recast_mismatch"]
+           "setup_data", "recast_data", "recast_mismatch", "proven_certificate", "v_text"]
 
 FORMAT = "nlverify-lyapunov-certificate/1"
 
@@ -53,6 +54,30 @@ def _terms_data(terms: dict) -> list:
 def v_text(loop: PolynomialLoop, terms: dict) -> str:
     """V in spec syntax (a recast loop's s_j, v_j written as sin/cos of the angle)."""
     return loop.display_text(poly_from_terms(loop.ring, terms))
+
+
+def proven_certificate(loop: PolynomialLoop, terms: dict, decrease: str, level, states,
+                       method: str) -> Certificate:
+    """The proven V as a ``proof.Certificate`` over the loop's own ``states``: the polynomial in
+    error coordinates e = X - X0 (recast s_j, v_j back to sin/cos of their angle) with X - X0
+    substituted. ``decrease`` is the search's mode: "strict"/"lasalle" prove V' <= 0 everywhere,
+    "level" on {V <= level}, "shell" on a ball holding {V <= 1}."""
+    import sympy as sp
+
+    names = [sp.Symbol(n, real=True) for n in loop.names]
+    V = loop.display_expr(poly_to_expr(poly_from_terms(loop.ring, terms), names))
+    by_name = {s.name: s for s in states}
+    back = {sp.Symbol(n, real=True): by_name[n] - sp.Rational(x.numerator, x.denominator)
+            for n, x in zip(loop.names, loop.shift)}  # e = X - X0 (the recast variables are gone)
+    V = V.xreplace(back)
+    if any(loop.shift):
+        V = sp.expand(V)
+    if decrease == "level":
+        return Certificate(V, tuple(states), Decrease.SUBLEVEL, sp.Rational(level.numerator, level.denominator),
+                           method)
+    if decrease == "shell":
+        return Certificate(V, tuple(states), Decrease.SUBLEVEL, sp.Integer(1), method)
+    return Certificate(V, tuple(states), Decrease.GLOBAL, None, method)
 
 
 def recast_data(loop: PolynomialLoop) -> list[dict]:

@@ -21,6 +21,7 @@ from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.spec.loader import Claim
 from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
+from nlverify.proof import Certificate, Decrease
 from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
 from nlverify.theory.feedback_linearization.affine_system import AffineSystem
@@ -54,7 +55,11 @@ def check_linearized_lyapunov(model: Model, claim: Claim) -> Finding:
     if c.in_x == "not AS":
         return Finding(False, c.summary, ev, c.reason)
     if c.in_x == "GAS" or (prop == "LAS" and c.in_x == "LAS"):
-        return Finding(True, f"{prop} proven: {c.summary}", ev)
+        certificates = ()
+        if c.in_x == "GAS" and c.V_x is not None:  # V' = -|S(x)|^2 <= 0 everywhere
+            certificates = (Certificate(model.numeric(c.V_x), tuple(loop.states), Decrease.GLOBAL,
+                                        method="V = S(x)'P S(x), linearizing coordinates"),)
+        return Finding(True, f"{prop} proven: {c.summary}", ev, certificates=certificates)
     if c.in_x == "LAS":  # GAS claimed, only LAS in x proven
         return Finding(None, f"GAS in x not proven: {c.summary}", ev, c.reason)
     return Finding(None, c.summary, ev, c.reason or "undecided")

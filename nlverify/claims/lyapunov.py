@@ -286,7 +286,16 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
     ev = _evidence_of(found, prepared.loop, found.setup.decrease)
     if path is not None:
         ev["certificate"] = f"not stored yet: run nlverify certify {model.file}"
-    return Finding(True, _summary(found.setup.property, found, found.setup.decrease, prepared.loop), ev)
+    return Finding(True, _summary(found.setup.property, found, found.setup.decrease, prepared.loop), ev,
+                   certificates=(_certificate(model, prepared.loop, found, found.setup.decrease),))
+
+
+def _certificate(model: Model, loop, found, decrease: str):
+    from nlverify.certify.certificate import proven_certificate
+
+    states = model.closed_loop.states if model.closed_loop is not None else model.plant.states
+    return proven_certificate(loop, found.candidate.v_terms, decrease, found.candidate.level, states,
+                              "exact rational SOS certificate")
 
 
 def _smooth_applies(options) -> bool:
@@ -381,7 +390,8 @@ def _check_stored(model: Model, claim: Claim, prepared: Prepared, path: Path) ->
     ev = _evidence_of(found, loop, decrease)
     ev["certificate"] = rel
     ev["checked"] = "re-verified exactly from the stored file, no solver"
-    return Finding(True, _summary(setup.property, found, decrease, loop) + " (stored certificate)", ev)
+    return Finding(True, _summary(setup.property, found, decrease, loop) + " (stored certificate)", ev,
+                   certificates=(_certificate(model, loop, found, decrease),))
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from nlverify.model.system import Model
+from nlverify.proof import Certificate
 from nlverify.spec.loader import Claim, ClaimKinds
 from nlverify.spec.reader import TableReader
 
@@ -41,6 +42,9 @@ class Finding:
     #: Set when the engine saw two results contradict each other (a simulated run along which a
     #: certified V increases): a bug somewhere, so the claim becomes an ``error``.
     inconsistency: str | None = None
+    #: The Lyapunov functions this finding proved, as objects (V over the loop's states, an exact
+    #: level): the pipeline hands them to the simulation cross-check.
+    certificates: tuple[Certificate, ...] = field(default=(), compare=False, repr=False)
 
 
 OptionReader = Callable[[TableReader, Model], Mapping[str, Any]]

@@ -75,17 +75,19 @@ class Violation:
     what: str
 
 
-def certificate_violation(V: np.ndarray, level: float | None) -> tuple[np.ndarray, Violation | None]:
-    """Check V(x(t)) (shape (N, T)) against a certificate: V must not increase along a run, and a
-    run that starts in {V <= level} must stay there. Only runs starting in the region (all runs
-    when ``level`` is None: a global certificate) are held to it.
+def certificate_violation(V: np.ndarray, level: float | None, *,
+                          rise_allowed: bool = False) -> tuple[np.ndarray, Violation | None]:
+    """Check V(x(t)) (shape (N, T)) against a certificate: V must not increase along a run (unless
+    ``rise_allowed``: an invariant set of an ultimate bound, inside which V may rise), and a run
+    that starts in {V <= level} must stay there. Only runs starting in the region (all runs when
+    ``level`` is None: a global certificate) are held to it.
 
     Returns which runs start in the region, and the first violation (None if there is none).
     """
     start_inside = np.ones(V.shape[0], dtype=bool) if level is None else V[:, 0] <= level
     slack = RELATIVE_SLACK * np.abs(V[:, :1]) + 1e-9
     with np.errstate(invalid="ignore"):
-        increase = (np.diff(V, axis=1) > slack) & start_inside[:, None]
+        increase = (np.diff(V, axis=1) > slack) & start_inside[:, None] & (not rise_allowed)
         left = (start_inside[:, None] & (V > level * (1 + RELATIVE_SLACK))) if level is not None \
             else np.zeros_like(V, dtype=bool)
     if increase.any():
