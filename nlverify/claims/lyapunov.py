@@ -15,23 +15,27 @@ The search (``nlverify.certify``) is the seed's Lyapunov approach made mechanica
 comes from the exact rational check in ``nlverify.certify.verify``, never from the solver. A loop
 that is not polynomial/rational (sin, cos, exp, ...) is proven only for LAS with method "quadratic"
 and a region, by ``nlverify.theory.regions.smooth_las`` (exact P from the linearization, arb interval bounds).
+This module reads the options into a ``certify.lyapunov.LyapunovOptions`` and maps the engine's
+outcome to a finding; the engine is ``nlverify.certify.lyapunov``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path, PurePosixPath
 from typing import Any
 
 import sympy as sp
 
+from nlverify.certify.lyapunov import (LyapunovOptions, Outcome, explain_failure, prepare, proven_outcome,
+                                       recheck_stored, search_certificate, summary_of)
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.spec.loader import Claim
 from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
-from nlverify.symbols.names import symbol
+from nlverify.spec.loader import Claim
 from nlverify.spec.reader import Names, TableReader
+from nlverify.symbols.names import symbol
 
 __all__ = ["certify_spec", "CertifyResult"]
 
@@ -39,7 +43,7 @@ PROPERTIES = ("GAS", "LAS", "exponential")
 METHODS = ("quadratic", "template", "sos")
 
 
-def read_options(reader: TableReader, model: Model) -> dict[str, Any]:
+def read_options(reader: TableReader, model: Model) -> LyapunovOptions:
     prop = reader.string("property", choices=PROPERTIES)
     method = reader.string("method", "quadratic", choices=METHODS)
     options: dict[str, Any] = {"property": prop, "method": method}
@@ -82,8 +86,6 @@ def read_options(reader: TableReader, model: Model) -> dict[str, Any]:
             raise reader.error(f"region applies to property 'LAS', not '{prop}'", "region",
                                suggestion="A GAS claim is global; use property = \"LAS\" for a region.")
         options["region"] = _read_region(reader.table("region"), len(states))
-    elif prop == "LAS":
-        options["region"] = None
     if prop == "LAS" and method == "template" and options.get("unknowns"):
         raise reader.error("a LAS template must be fully given (no unknowns): the level search would be "
                            "bilinear in the unknowns and the multiplier", "unknowns",
@@ -92,7 +94,7 @@ def read_options(reader: TableReader, model: Model) -> dict[str, Any]:
         text = reader.string("certificate")
         options["certificate"] = _certificate_path(reader, text)
         options["certificate_text"] = text
-    return options
+    return LyapunovOptions(**options)
 
 
 def _read_region(reader: TableReader, n: int):
@@ -113,7 +115,7 @@ def _read_region(reader: TableReader, n: int):
         for i, row in enumerate(rows):
             if not isinstance(row, list) or len(row) != 2:
                 raise reader.error("expected [low, high]", "box", i)
-            lo, hi = (reader._number(v, "box", i, j) for j, v in enumerate(row))
+            lo, hi = (reader.number_value(v, "box", i, j) for j, v in enumerate(row))
             if not lo < 0 < hi:
                 # the box is in error coordinates e = x - x0: [0.3, 1.7] about x0 = 1 read as
                 # "does not contain the equilibrium" before this said so
@@ -145,132 +147,19 @@ def _certificate_path(reader: TableReader, text: str) -> Path:
     return path
 
 
-@dataclass(frozen=True)
-class Prepared:
-    loop: Any
-    setup: Any
-
-
-def _prepare(model: Model, options) -> Prepared | Finding:
-    from nlverify.certify.conditions import Setup, template_parts
-    from nlverify.certify.loop import NotPolynomial
-    from nlverify.certify.model_loop import polynomial_loop
-
-    try:
-        # sin/cos are recast (certify.trig) for the methods that search V in a ring; "quadratic"
-        # keeps the interval-arithmetic path of theory.regions.smooth_las for non-polynomial loops
-        loop = polynomial_loop(model, recast_trig=options["method"] in ("sos", "template"))
-    except NotPolynomial as exc:
-        return Finding(None, "no Lyapunov certificate attempted", {"closed_loop": "not polynomial"}, str(exc))
-    template = None
-    if options["method"] == "template":
-        states = model.closed_loop.states if model.closed_loop is not None else model.plant.states
-        expr = model.numeric(options["template"])
-        try:
-            v0, parts = template_parts(expr, list(options["unknowns"]), loop, states)
-        except sp.PolynomialError as exc:
-            return Finding(None, "the template is not a polynomial in the states", {}, str(exc))
-        const = v0.pop(tuple([0] * loop.n), None)
-        if any(tuple([0] * loop.n) in t for _, t in parts):
-            return Finding(None, "the template's unknown part does not vanish at the equilibrium", {},
-                           "V(X0) must be 0 for every value of the unknowns")
-        template = (v0, parts)
-        if const:
-            options = {**options, "note": f"the template's constant V(X0) = {const} was dropped"}
-    setup = Setup(options["property"], options["method"], options.get("degree", 2), options["relaxation"],
-                  template, options.get("region"), "strict", options.get("sparsity", "none"))
-    return Prepared(loop, setup)
-
-
-def _evidence_of(found, loop, decrease) -> dict:
-    from nlverify.certify.certificate import v_text
-
-    ev = {"V": v_text(loop, found.candidate.v_terms), "decrease": decrease,
-          "relaxation": found.setup.relaxation, "sparsity": found.setup.sparsity,
-          "proof": list(found.verdict.facts),
-          "closed_loop": loop.field_text(), "closed_loop_note": loop.multiplier_reason}
-    if any(loop.shift):
-        ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, loop.shift)) + ")"
-    if found.candidate.level is not None:
-        ev["level"] = str(found.candidate.level)
-    if found.extra.get("symmetry"):
-        ev["symmetry"] = found.extra["symmetry"]
-    if found.setup.shell is not None:
-        r2, R2 = found.setup.shell
-        ev["shell"] = {"inner_radius_squared": str(r2), "outer_radius_squared": str(R2),
-                       "inner_radius": f"{float(r2) ** 0.5:.6g}"}
-    if found.setup.template is not None:
-        unknowns = {n: str(found.candidate.values[n]) for n, _ in found.setup.template[1]}
-        if unknowns:
-            ev["unknowns"] = unknowns
-    if loop.recast:
-        from nlverify.certify.trig import describe_recast, recast_text
-
-        ev["recast"] = recast_text(loop)
-        ev["recast_variables"] = [r["meaning"] for r in describe_recast(loop)]
-    return ev
-
-
-def _summary(prop: str, found, decrease: str, loop=None) -> str:
-    how = {"strict": "V' <= -phi(x) < 0", "lasalle": "V' <= 0 and LaSalle's invariance principle",
-           "level": "V' < 0 on the level set",
-           "shell": f"degree-{found.setup.degree} V, V' < 0 on a ball containing {{V <= 1}}"}[decrease]
-    rel = "" if found.setup.relaxation == "sos" else f", {found.setup.relaxation.upper()} relaxation"
-    if found.setup.sparsity != "none":
-        rel += f", {found.setup.sparsity} sparsity"
-    if found.extra.get("symmetry"):  # "sign symmetry: group of order 2^k = m (generators ...); ..."
-        rel += ", " + found.extra["symmetry"].split(" = ", 1)[0]
-    what = {"GAS": "globally asymptotically stable", "exponential": "globally exponentially stable",
-            "LAS": "locally asymptotically stable"}[prop]
-    extra = ""
-    if prop == "LAS" and decrease not in ("level", "shell"):
-        extra = "; the certificate is global, so the whole state space is in the region of attraction"
-    if found.candidate.level is not None:
-        extra = f"; {{V <= {found.candidate.level}}} is in the region of attraction"
-    if decrease == "shell":
-        extra = (f"; {{V <= 1}} is in the region of attraction and contains the ball of radius about "
-                 f"{float(found.setup.shell[0]) ** 0.5:.4g}")
-    if loop is not None and loop.recast:
-        from nlverify.certify.trig import recast_text
-
-        rel += "; " + recast_text(loop)
-    return f"{what}: exact rational SOS certificate ({how}{rel}){extra}"
-
-
-def _search(prepared: Prepared):
-    from nlverify.certify.search import search
-
-    return search(prepared.loop, prepared.setup)
-
-
-def _failure(model: Model, prepared: Prepared, outcome) -> Finding:
-    from nlverify.certify.evidence import counterexample, disprove
-
-    evidence: dict[str, Any] = {"attempts": list(outcome.attempts),
-                                "closed_loop": prepared.loop.field_text()}
-    ce = counterexample(prepared.loop, outcome.best_v)
-    if ce is not None:
-        evidence["counterexample"] = ce
-    why = disprove(prepared.loop, prepared.setup.property)
-    if why is not None:
-        return Finding(False, f"the claimed {prepared.setup.property} is false: {why}", evidence)
-    return Finding(None, f"no {prepared.setup.property} certificate could be proven",
-                   evidence, "the SDP found no candidate that survives the exact check "
-                             f"({len(outcome.attempts)} attempts; see attempts). Try another method, "
-                             "a higher degree, or a template")
-
-
 def check_lyapunov(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "a Lyapunov certificate of the equilibrium")) is not None:
         return refused
-    prepared = _prepare(model, claim.options)
-    if isinstance(prepared, Finding):
-        if prepared.evidence.get("closed_loop") == "not polynomial" and _smooth_applies(claim.options):
-            return _check_smooth(model, claim.options)
-        return prepared
-    path = claim.options.get("certificate")
+    options: LyapunovOptions = claim.options
+    prepared = prepare(model, options)
+    if isinstance(prepared, Outcome):
+        if prepared.not_polynomial and options.smooth_applies:
+            return _check_smooth(model, options)
+        return _finding(prepared)
+    path = options.certificate
     if path is not None and path.exists():
-        stored = _check_stored(model, claim, prepared, path)
+        stored = recheck_stored(prepared, path, options.certificate_text or str(path),
+                                f"nlverify certify {model.file}")
         if stored.holds is False and claim.expect is False:
             # a stale or edited certificate is reported as "fail" for a claim that the property
             # holds, but it is no evidence that the property fails: with expect = false it made
@@ -278,120 +167,32 @@ def check_lyapunov(model: Model, claim: Claim) -> Finding:
             return Finding(None, stored.summary, stored.evidence,
                            "a stored certificate that does not verify says nothing about whether the property "
                            "fails; remove the certificate key to search for a disproof")
-        return stored
-    outcome = _search(prepared)
+        return _finding(stored, prepared.note)
+    outcome = search_certificate(prepared)
     if outcome.found is None:
-        return _failure(model, prepared, outcome)
-    found = outcome.found
-    ev = _evidence_of(found, prepared.loop, found.setup.decrease)
+        return _finding(explain_failure(prepared, outcome), prepared.note)
+    proven = proven_outcome(prepared, outcome.found)
     if path is not None:
-        ev["certificate"] = f"not stored yet: run nlverify certify {model.file}"
-    return Finding(True, _summary(found.setup.property, found, found.setup.decrease, prepared.loop), ev,
-                   certificates=(_certificate(model, prepared.loop, found, found.setup.decrease),))
+        proven.evidence["certificate"] = f"not stored yet: run nlverify certify {model.file}"
+    return _finding(proven, prepared.note)
 
 
-def _certificate(model: Model, loop, found, decrease: str):
-    from nlverify.certify.certificate import proven_certificate
-
-    states = model.closed_loop.states if model.closed_loop is not None else model.plant.states
-    return proven_certificate(loop, found.candidate.v_terms, decrease, found.candidate.level, states,
-                              "exact rational SOS certificate")
-
-
-def _smooth_applies(options) -> bool:
-    """Non-polynomial loops: only LAS with a quadratic V on a region (theory.regions.smooth_las)."""
-    return options["property"] == "LAS" and options["method"] == "quadratic" and options.get("region") is not None
+def _finding(outcome: Outcome, note: str | None = None) -> Finding:
+    evidence = dict(outcome.evidence)
+    if note:
+        evidence["note"] = note
+    return Finding(outcome.holds, outcome.summary, evidence, outcome.reason, certificates=outcome.certificates)
 
 
-def _check_smooth(model: Model, options) -> Finding:
+def _check_smooth(model: Model, options: LyapunovOptions) -> Finding:
     from nlverify.theory.regions.smooth_las import prove_smooth_las
 
-    proof = prove_smooth_las(model, options["region"])
+    proof = prove_smooth_las(model, options.region)
     ev = dict(proof.evidence)
-    if options.get("certificate") is not None:
+    if options.certificate is not None:
         ev["certificate"] = "not used: interval-arithmetic proofs of non-polynomial loops are not stored"
-    return Finding(proof.holds, proof.summary, ev, proof.reason)
-
-
-def _check_stored(model: Model, claim: Claim, prepared: Prepared, path: Path) -> Finding:
-    from nlverify.certify.certificate import CertificateFileError, read_certificate, setup_data
-    from nlverify.certify.verify import verify_candidate
-
-    again = f"nlverify certify {model.file}"
-    rel = claim.options.get("certificate_text", str(path))
-    try:
-        data, cand = read_certificate(path)
-    except CertificateFileError as exc:
-        return Finding(False, f"the stored certificate cannot be read: {exc}",
-                       {"certificate": rel, "recertify": again})
-    loop, setup = prepared.loop, prepared.setup
-    from nlverify.certify.certificate import recast_mismatch
-
-    mismatch = recast_mismatch(data, loop)
-    if mismatch is not None:
-        return Finding(False, f"the stored certificate's sin/cos recast does not match the design: {mismatch}; "
-                              f"re-certify with: {again}", {"certificate": rel, "recertify": again})
-    if data.get("closed_loop", {}).get("sha256") != loop.sha256:
-        return Finding(False, "the stored certificate was made for a different closed loop (the design "
-                              f"changed since it was certified); re-certify with: {again}",
-                       {"certificate": rel, "stored_sha256": str(data.get("closed_loop", {}).get("sha256")),
-                        "current_sha256": loop.sha256, "current_closed_loop": loop.field_text(),
-                        "recertify": again})
-    if data.get("settings") != setup_data(setup):
-        return Finding(False, "the stored certificate was made for other claim settings; re-certify with: "
-                              + again, {"certificate": rel, "stored": data.get("settings"),
-                                        "claimed": setup_data(setup), "recertify": again})
-    decrease = data.get("decrease")
-    # which decrease modes prove which property: a level-set (local) proof never proves GAS
-    allowed = {"GAS": ("strict", "lasalle"), "exponential": ("strict",),
-               "LAS": ("strict", "lasalle", "level", "shell")}[setup.property]
-    if decrease not in allowed or (decrease == "level") != (cand.level is not None):
-        return Finding(False, f"the stored certificate's decrease mode {decrease!r} (level {cand.level}) "
-                              f"cannot prove {setup.property}; re-certify with: {again}",
-                       {"certificate": rel, "recertify": again})
-    # The file's decrease mode must be one that proves the claimed property (as in the search):
-    # a level set proves only LAS, and LaSalle's principle proves asymptotic, not exponential,
-    # stability. Without this an edited file made a local certificate pass a GAS claim.
-    allowed = {"GAS": ("strict", "lasalle"), "LAS": ("strict", "lasalle", "level", "shell"),
-               "exponential": ("strict",)}[setup.property]
-    if decrease not in allowed:
-        return Finding(False, f"the stored certificate's decrease mode {decrease!r} does not prove "
-                              f"{setup.property} (it needs {' or '.join(allowed)}); re-certify with: {again}",
-                       {"certificate": rel, "decrease": decrease, "recertify": again})
-    setup = replace(setup, decrease=decrease)
-    if decrease == "shell":
-        try:
-            r2, R2 = (Fraction(str(x)) for x in data["shell"])
-        except (KeyError, TypeError, ValueError, ZeroDivisionError):
-            return Finding(False, f"the stored shell certificate has no valid radii; re-certify with: {again}",
-                           {"certificate": rel, "recertify": again})
-        setup = replace(setup, shell=(r2, R2))
-    if setup.template is not None:
-        v0, parts = setup.template
-        expect: dict = dict(v0)
-        for name, terms in parts:
-            if name not in cand.values:
-                return Finding(False, f"the stored certificate has no value for the unknown {name}",
-                               {"certificate": rel, "recertify": again})
-            u = Fraction(str(cand.values[name]))
-            for e, c in terms.items():
-                expect[e] = expect.get(e, Fraction(0)) + u * c
-        if {e: c for e, c in expect.items() if c} != cand.v_terms:
-            return Finding(False, "the stored V is not the template with the stored unknowns (edited?); "
-                                  "re-certify with: " + again, {"certificate": rel, "recertify": again})
-    verdict = verify_candidate(loop, setup, cand, project=False)
-    if not verdict.ok:
-        return Finding(False, f"the stored certificate does not verify: {verdict.problems[0]}; re-certify "
-                              f"with: {again}", {"certificate": rel, "problems": list(verdict.problems),
-                                                 "recertify": again})
-    from nlverify.certify.search import Found
-
-    found = Found(setup, cand, verdict)
-    ev = _evidence_of(found, loop, decrease)
-    ev["certificate"] = rel
-    ev["checked"] = "re-verified exactly from the stored file, no solver"
-    return Finding(True, _summary(setup.property, found, decrease, loop) + " (stored certificate)", ev,
-                   certificates=(_certificate(model, loop, found, decrease),))
+    return Finding(proof.holds, proof.summary, ev, proof.reason,
+                   certificates=tuple(getattr(proof, "certificates", ())))
 
 
 @dataclass(frozen=True)
@@ -410,18 +211,17 @@ def certify_spec(spec) -> list[CertifyResult]:
     for claim in spec.claims:
         if claim.kind != "lyapunov":
             continue
-        path = claim.options.get("certificate")
+        path = claim.options.certificate
         if path is None:
             results.append(CertifyResult(claim.id, None, True, "no certificate path; nothing written"))
             continue
-        prepared = _prepare(spec.model, claim.options)
-        if isinstance(prepared, Finding):
+        prepared = prepare(spec.model, claim.options)
+        if isinstance(prepared, Outcome):
             results.append(CertifyResult(claim.id, path, False, f"{prepared.summary}: {prepared.reason}"))
             continue
-        outcome = _search(prepared)
+        outcome = search_certificate(prepared)
         if outcome.found is None:
-            finding = _failure(spec.model, prepared, outcome)
-            results.append(CertifyResult(claim.id, path, False, finding.summary))
+            results.append(CertifyResult(claim.id, path, False, explain_failure(prepared, outcome).summary))
             continue
         found = outcome.found
         # the settings recorded are the claim's (the search may have switched the decrease mode)
@@ -429,8 +229,8 @@ def certify_spec(spec) -> list[CertifyResult]:
                                 found.setup.decrease, list(found.verdict.facts), found.extra,
                                 shell=found.setup.shell)
         write_certificate(path, data)
-        results.append(CertifyResult(claim.id, path, True, _summary(found.setup.property, found,
-                                                                   found.setup.decrease, prepared.loop)))
+        results.append(CertifyResult(claim.id, path, True, summary_of(found.setup.property, found,
+                                                                     found.setup.decrease, prepared.loop)))
     return results
 
 

@@ -57,7 +57,7 @@ NOTE = ("Simulation confirms, it does not prove: this verdict covers only these 
 # -- options ------------------------------------------------------------------------------------
 
 def _float(reader: TableReader, value: Any, *parts: str | int) -> float:
-    return float(reader._number(value, *parts))
+    return float(reader.number_value(value, *parts))
 
 
 def _loop_names(model: Model) -> Names:

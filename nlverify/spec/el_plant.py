@@ -50,7 +50,7 @@ def read_euler_lagrange(reader: TableReader, params: Names, taken: dict[str, str
     friction_bound = None
     if reader.has("friction_bound"):
         values = reader.array("friction_bound", length=2, what="[k_f1, k_f2]: |F| <= k_f1 + k_f2 |dq|")
-        friction_bound = tuple(reader._number(v, "friction_bound", i, nonnegative=True)
+        friction_bound = tuple(reader.number_value(v, "friction_bound", i, nonnegative=True)
                                for i, v in enumerate(values))
     disturbance_bound = reader.number("disturbance_bound", None, nonnegative=True)
     ranges = _ranges(reader, q)
@@ -70,7 +70,7 @@ def _ranges(reader: TableReader, q: tuple[sp.Symbol, ...]) -> dict[sp.Symbol, tu
             raise table.error(f"'{name}' is not a coordinate", name,
                               suggestion=f"Coordinates: {', '.join(by_name)}.")
         pair = table.array(name, length=2, what="[lower, upper]")
-        lo, hi = (table._number(v, name, i) for i, v in enumerate(pair))
+        lo, hi = (table.number_value(v, name, i) for i, v in enumerate(pair))
         if not lo < hi:
             raise table.error(f"lower {lo} is not below upper {hi}", name)
         out[by_name[name]] = (lo, hi)

@@ -126,10 +126,11 @@ class TableReader:
         value = self.raw(name, default)
         if value is default and default is not MISSING:
             return value
-        return self._number(value, name, positive=positive, nonnegative=nonnegative)
+        return self.number_value(value, name, positive=positive, nonnegative=nonnegative)
 
-    def _number(self, value: Any, *parts: str | int, positive: bool = False,
-                nonnegative: bool = False) -> sp.Rational:
+    def number_value(self, value: Any, *parts: str | int, positive: bool = False,
+                     nonnegative: bool = False) -> sp.Rational:
+        """A value already taken from the table (an array item at ``parts``), as an exact number."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(f"expected a number, got {_type_name(value)} {value!r}", *parts)
         try:
@@ -214,7 +215,7 @@ class TableReader:
     def parse(self, text: Any, names: Names, *parts: str | int) -> sp.Expr:
         """One expression from a string, or a plain number."""
         if isinstance(text, (int, float)) and not isinstance(text, bool):
-            return self._number(text, *parts)
+            return self.number_value(text, *parts)
         try:
             return parse_expression(text, names.symbols, what=names.what)
         except SpecError as exc:

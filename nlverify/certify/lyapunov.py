@@ -1,0 +1,264 @@
+"""The Lyapunov engine behind the ``lyapunov`` claim: prepare the loop, search, prove, re-check.
+
+``prepare`` turns the model and the claim's typed options into a ``PolynomialLoop`` and a
+``Setup`` (or a refusal with the reason); ``search_certificate`` runs the SOS search of
+``certify.search`` (every success verified exactly by ``certify.verify``); ``recheck_stored``
+re-verifies a committed certificate file without a solver and refuses one made for another
+design, other settings or a decrease mode that does not prove the claimed property.
+``explain_failure`` looks for a disproof or a counterexample hint when no certificate is found.
+The results carry the proven V as a ``proof.Certificate`` over the loop's own states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from nlverify.certify.certificate import (CertificateFileError, proven_certificate, read_certificate,
+                                          recast_mismatch, setup_data, v_text)
+from nlverify.certify.conditions import Region, Setup, template_parts
+from nlverify.certify.loop import NotPolynomial, PolynomialLoop
+from nlverify.certify.model_loop import polynomial_loop
+from nlverify.model.system import Model
+from nlverify.proof import Certificate
+
+__all__ = ["LyapunovOptions", "Prepared", "Outcome", "prepare", "search_certificate", "proven_outcome",
+           "recheck_stored", "explain_failure", "summary_of", "DECREASE_PROVES"]
+
+#: Which decrease modes of a certificate prove which property: a level-set or shell (local) proof
+#: never proves GAS, and LaSalle's principle proves asymptotic, not exponential, stability.
+DECREASE_PROVES = {"GAS": ("strict", "lasalle"), "exponential": ("strict",),
+                   "LAS": ("strict", "lasalle", "level", "shell")}
+
+
+@dataclass(frozen=True)
+class LyapunovOptions:
+    """A ``lyapunov`` claim's options, read and validated by the claim's reader."""
+
+    property: str                          # GAS | LAS | exponential
+    method: str = "quadratic"              # quadratic | template | sos
+    degree: int = 2
+    relaxation: str = "sos"                # sos | sdsos | dsos
+    sparsity: str = "none"                 # none | correlative
+    template: sp.Expr | None = None
+    unknowns: tuple[sp.Symbol, ...] = ()
+    region: Region | None = None
+    certificate: Path | None = None        # the stored file, resolved inside the spec's folder
+    certificate_text: str | None = None    # as the spec wrote it
+
+    @property
+    def smooth_applies(self) -> bool:
+        """Non-polynomial loops: only LAS with a quadratic V on a region (theory.regions.smooth_las)."""
+        return self.property == "LAS" and self.method == "quadratic" and self.region is not None
+
+
+@dataclass(frozen=True)
+class Prepared:
+    loop: PolynomialLoop
+    setup: Setup
+    states: tuple[sp.Symbol, ...]
+    note: str | None = None
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What the engine established: holds (True/False proven, None undecided) with the text."""
+
+    holds: bool | None
+    summary: str
+    evidence: dict
+    reason: str | None = None
+    certificates: tuple[Certificate, ...] = ()
+    not_polynomial: bool = False
+
+
+def prepare(model: Model, options: LyapunovOptions) -> Prepared | Outcome:
+    """The loop as exact polynomials (sin/cos recast for the methods that search V in a ring) and
+    the program's settings; an ``Outcome`` with the reason when the loop cannot be had."""
+    try:
+        # "quadratic" keeps the interval-arithmetic path of theory.regions.smooth_las for
+        # non-polynomial loops
+        loop = polynomial_loop(model, recast_trig=options.method in ("sos", "template"))
+    except NotPolynomial as exc:
+        return Outcome(None, "no Lyapunov certificate attempted", {"closed_loop": "not polynomial"}, str(exc),
+                       not_polynomial=True)
+    states = tuple(model.closed_loop.states if model.closed_loop is not None else model.plant.states)
+    template, note = None, None
+    if options.method == "template":
+        try:
+            v0, parts = template_parts(model.numeric(options.template), list(options.unknowns), loop, states)
+        except sp.PolynomialError as exc:
+            return Outcome(None, "the template is not a polynomial in the states", {}, str(exc))
+        const = v0.pop(tuple([0] * loop.n), None)
+        if any(tuple([0] * loop.n) in t for _, t in parts):
+            return Outcome(None, "the template's unknown part does not vanish at the equilibrium", {},
+                           "V(X0) must be 0 for every value of the unknowns")
+        template = (v0, parts)
+        if const:
+            note = f"the template's constant V(X0) = {const} was dropped"
+    setup = Setup(options.property, options.method, options.degree, options.relaxation, template, options.region,
+                  "strict", options.sparsity)
+    return Prepared(loop, setup, states, note)
+
+
+def _evidence(found, loop: PolynomialLoop, decrease: str) -> dict:
+    ev = {"V": v_text(loop, found.candidate.v_terms), "decrease": decrease,
+          "relaxation": found.setup.relaxation, "sparsity": found.setup.sparsity,
+          "proof": list(found.verdict.facts),
+          "closed_loop": loop.field_text(), "closed_loop_note": loop.multiplier_reason}
+    if any(loop.shift):
+        ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, loop.shift)) + ")"
+    if found.candidate.level is not None:
+        ev["level"] = str(found.candidate.level)
+    if found.extra.get("symmetry"):
+        ev["symmetry"] = found.extra["symmetry"]
+    if found.setup.shell is not None:
+        r2, R2 = found.setup.shell
+        ev["shell"] = {"inner_radius_squared": str(r2), "outer_radius_squared": str(R2),
+                       "inner_radius": f"{float(r2) ** 0.5:.6g}"}
+    if found.setup.template is not None:
+        unknowns = {n: str(found.candidate.values[n]) for n, _ in found.setup.template[1]}
+        if unknowns:
+            ev["unknowns"] = unknowns
+    if loop.recast:
+        from nlverify.certify.trig import describe_recast, recast_text
+
+        ev["recast"] = recast_text(loop)
+        ev["recast_variables"] = [r["meaning"] for r in describe_recast(loop)]
+    return ev
+
+
+def summary_of(prop: str, found, decrease: str, loop: PolynomialLoop | None = None) -> str:
+    """One line: what was proven, how (decrease, relaxation, sparsity, symmetry, recast)."""
+    how = {"strict": "V' <= -phi(x) < 0", "lasalle": "V' <= 0 and LaSalle's invariance principle",
+           "level": "V' < 0 on the level set",
+           "shell": f"degree-{found.setup.degree} V, V' < 0 on a ball containing {{V <= 1}}"}[decrease]
+    rel = "" if found.setup.relaxation == "sos" else f", {found.setup.relaxation.upper()} relaxation"
+    if found.setup.sparsity != "none":
+        rel += f", {found.setup.sparsity} sparsity"
+    if found.extra.get("symmetry"):  # "sign symmetry: group of order 2^k = m (generators ...); ..."
+        rel += ", " + found.extra["symmetry"].split(" = ", 1)[0]
+    what = {"GAS": "globally asymptotically stable", "exponential": "globally exponentially stable",
+            "LAS": "locally asymptotically stable"}[prop]
+    extra = ""
+    if prop == "LAS" and decrease not in ("level", "shell"):
+        extra = "; the certificate is global, so the whole state space is in the region of attraction"
+    if found.candidate.level is not None:
+        extra = f"; {{V <= {found.candidate.level}}} is in the region of attraction"
+    if decrease == "shell":
+        extra = (f"; {{V <= 1}} is in the region of attraction and contains the ball of radius about "
+                 f"{float(found.setup.shell[0]) ** 0.5:.4g}")
+    if loop is not None and loop.recast:
+        from nlverify.certify.trig import recast_text
+
+        rel += "; " + recast_text(loop)
+    return f"{what}: exact rational SOS certificate ({how}{rel}){extra}"
+
+
+def _proven(prepared: Prepared, found, decrease: str, summary: str, evidence: dict) -> Outcome:
+    cert = proven_certificate(prepared.loop, found.candidate.v_terms, decrease, found.candidate.level,
+                              prepared.states, "exact rational SOS certificate")
+    return Outcome(True, summary, evidence, certificates=(cert,))
+
+
+def search_certificate(prepared: Prepared):
+    """Search and prove (``certify.search``); the raw outcome (its ``found`` may be None)."""
+    from nlverify.certify.search import search
+
+    return search(prepared.loop, prepared.setup)
+
+
+def proven_outcome(prepared: Prepared, found) -> Outcome:
+    """A found certificate as an ``Outcome`` with its evidence and its ``Certificate``."""
+    decrease = found.setup.decrease
+    return _proven(prepared, found, decrease, summary_of(found.setup.property, found, decrease, prepared.loop),
+                   _evidence(found, prepared.loop, decrease))
+
+
+def explain_failure(prepared: Prepared, outcome) -> Outcome:
+    """No certificate: a disproof of the property when one is proven, else a counterexample hint."""
+    from nlverify.certify.evidence import counterexample, disprove
+
+    evidence: dict[str, Any] = {"attempts": list(outcome.attempts), "closed_loop": prepared.loop.field_text()}
+    hint = counterexample(prepared.loop, outcome.best_v)
+    if hint is not None:
+        evidence["counterexample"] = hint
+    why = disprove(prepared.loop, prepared.setup.property)
+    if why is not None:
+        return Outcome(False, f"the claimed {prepared.setup.property} is false: {why}", evidence)
+    return Outcome(None, f"no {prepared.setup.property} certificate could be proven", evidence,
+                   "the SDP found no candidate that survives the exact check "
+                   f"({len(outcome.attempts)} attempts; see attempts). Try another method, a higher degree, "
+                   "or a template")
+
+
+def recheck_stored(prepared: Prepared, path: Path, shown: str, recertify: str) -> Outcome:
+    """Re-verify a stored certificate file exactly, no solver. ``holds`` is False when the file
+    does not prove the claim (stale, edited, other settings); the caller decides what that means
+    for a claim with ``expect = false``. ``shown`` is the path as the spec wrote it, ``recertify``
+    the command that makes a new file."""
+    from nlverify.certify.search import Found
+    from nlverify.certify.verify import verify_candidate
+
+    again = recertify
+    where = {"certificate": shown, "recertify": again}
+    try:
+        data, cand = read_certificate(path)
+    except CertificateFileError as exc:
+        return Outcome(False, f"the stored certificate cannot be read: {exc}", where)
+    loop, setup = prepared.loop, prepared.setup
+    mismatch = recast_mismatch(data, loop)
+    if mismatch is not None:
+        return Outcome(False, f"the stored certificate's sin/cos recast does not match the design: {mismatch}; "
+                              f"re-certify with: {again}", where)
+    if data.get("closed_loop", {}).get("sha256") != loop.sha256:
+        return Outcome(False, "the stored certificate was made for a different closed loop (the design changed "
+                              f"since it was certified); re-certify with: {again}",
+                       {"certificate": shown, "stored_sha256": str(data.get("closed_loop", {}).get("sha256")),
+                        "current_sha256": loop.sha256, "current_closed_loop": loop.field_text(),
+                        "recertify": again})
+    if data.get("settings") != setup_data(setup):
+        return Outcome(False, "the stored certificate was made for other claim settings; re-certify with: " + again,
+                       {"certificate": shown, "stored": data.get("settings"), "claimed": setup_data(setup),
+                        "recertify": again})
+    # The file's decrease mode must be one that proves the claimed property (as in the search):
+    # without this an edited file made a local certificate pass a GAS claim.
+    decrease = data.get("decrease")
+    allowed = DECREASE_PROVES[setup.property]
+    if decrease not in allowed or (decrease == "level") != (cand.level is not None):
+        return Outcome(False, f"the stored certificate's decrease mode {decrease!r} (level {cand.level}) cannot "
+                              f"prove {setup.property} (it needs {' or '.join(allowed)}); re-certify with: {again}",
+                       {**where, "decrease": decrease})
+    setup = replace(setup, decrease=decrease)
+    if decrease == "shell":
+        try:
+            r2, R2 = (Fraction(str(x)) for x in data["shell"])
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            return Outcome(False, f"the stored shell certificate has no valid radii; re-certify with: {again}", where)
+        setup = replace(setup, shell=(r2, R2))
+    if setup.template is not None:
+        v0, parts = setup.template
+        expect: dict = dict(v0)
+        for name, terms in parts:
+            if name not in cand.values:
+                return Outcome(False, f"the stored certificate has no value for the unknown {name}", where)
+            u = Fraction(str(cand.values[name]))
+            for e, c in terms.items():
+                expect[e] = expect.get(e, Fraction(0)) + u * c
+        if {e: c for e, c in expect.items() if c} != cand.v_terms:
+            return Outcome(False, "the stored V is not the template with the stored unknowns (edited?); "
+                                  "re-certify with: " + again, where)
+    verdict = verify_candidate(loop, setup, cand, project=False)
+    if not verdict.ok:
+        return Outcome(False, f"the stored certificate does not verify: {verdict.problems[0]}; re-certify "
+                              f"with: {again}", {**where, "problems": list(verdict.problems)})
+    found = Found(setup, cand, verdict)
+    evidence = _evidence(found, loop, decrease)
+    evidence["certificate"] = shown
+    evidence["checked"] = "re-verified exactly from the stored file, no solver"
+    return _proven(prepared, found, decrease,
+                   summary_of(setup.property, found, decrease, loop) + " (stored certificate)", evidence)
