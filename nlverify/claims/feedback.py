@@ -6,7 +6,7 @@ render what it established as a ``Finding`` whose evidence expressions are spec-
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import sympy as sp
@@ -141,7 +141,21 @@ def _linearization_evidence(system: AffineSystem, r: Linearization) -> dict[str,
 # ------------------------------------------------------------------------------------------------
 # relative_degree (SISO)
 # ------------------------------------------------------------------------------------------------
-def _read_relative_degree(reader: TableReader, model: Model) -> Mapping[str, Any]:
+@dataclass(frozen=True)
+class OutputOptions:
+    """``relative_degree``: the output y = h(x) (the claim's, or the plant's single output)."""
+
+    output: sp.Expr
+
+
+@dataclass(frozen=True)
+class OutputsOptions:
+    """``input_output_linearizable``: the outputs y = h(x), at most one per input."""
+
+    outputs: tuple[sp.Expr, ...]
+
+
+def _read_relative_degree(reader: TableReader, model: Model) -> OutputOptions:
     plant = model.plant
     if plant.m != 1:
         raise reader.error(f"relative_degree is for a single-input plant; this one has {plant.m} inputs",
@@ -149,18 +163,18 @@ def _read_relative_degree(reader: TableReader, model: Model) -> Mapping[str, Any
                            "relative degree.")
     names = Names({**model.parameter_names, **{s.name: s for s in plant.states}}, "states and parameters")
     if reader.has("output"):
-        return {"output": reader.expr("output", names)}
+        return OutputOptions(reader.expr("output", names))
     reader.raw("output", None)
     if plant.outputs is None or plant.outputs.rows != 1:
         count = 0 if plant.outputs is None else plant.outputs.rows
         raise reader.error(f"relative_degree needs one output; the plant declares {count}", "kind",
                            suggestion='Add output = "x1" to the claim (or plant.outputs = ["x1"]).')
-    return {"output": plant.outputs[0]}
+    return OutputOptions(plant.outputs[0])
 
 
 def check_relative_degree(model: Model, claim: Claim) -> Finding:
     system = _system(model)
-    h = claim.options["output"]
+    h = claim.options.output
     if system.non_smooth() or _non_smooth(h):
         return Finding(None, "cannot decide the relative degree", {"output": format_expr(h)}, _NON_SMOOTH_WHY)
     rd = relative_degree(system, h)
@@ -187,7 +201,7 @@ def check_relative_degree(model: Model, claim: Claim) -> Finding:
 # ------------------------------------------------------------------------------------------------
 # input_output_linearizable (MIMO, computed torque)
 # ------------------------------------------------------------------------------------------------
-def _read_io(reader: TableReader, model: Model) -> Mapping[str, Any]:
+def _read_io(reader: TableReader, model: Model) -> OutputsOptions:
     plant = model.plant
     names = Names({**model.parameter_names, **{s.name: s for s in plant.states}}, "states and parameters")
     if reader.has("outputs"):
@@ -204,12 +218,12 @@ def _read_io(reader: TableReader, model: Model) -> Mapping[str, Any]:
         raise reader.error(f"{len(outputs)} outputs but only {plant.m} inputs: the decoupling matrix "
                            "cannot have full row rank", "outputs" if reader.has("outputs") else "kind",
                            suggestion="Claim at most as many outputs as inputs.")
-    return {"outputs": tuple(outputs)}
+    return OutputsOptions(tuple(outputs))
 
 
 def check_io_linearizable(model: Model, claim: Claim) -> Finding:
     system = _system(model)
-    outputs = list(claim.options["outputs"])
+    outputs = list(claim.options.outputs)
     if system.non_smooth() or any(_non_smooth(h) for h in outputs):
         return Finding(None, "cannot decide input-output linearizability",
                        {"outputs": [format_expr(h) for h in outputs]}, _NON_SMOOTH_WHY)

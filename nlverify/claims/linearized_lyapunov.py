@@ -12,7 +12,8 @@ Evidence expressions are spec-syntax strings.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
+
 from typing import Any
 
 import sympy as sp
@@ -30,14 +31,21 @@ from nlverify.theory.feedback_linearization.linearized_certificate import linear
 PROPERTIES = ("GAS", "LAS")
 
 
-def read_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
+@dataclass(frozen=True)
+class LinearizedOptions:
+    """``linearized_lyapunov``: the property claimed of the loop in x (GAS or LAS)."""
+
+    property: str = "GAS"
+
+
+def read_options(reader: TableReader, model: Model) -> LinearizedOptions:
     prop = reader.string("property", "GAS", choices=PROPERTIES)
     loop = model.closed_loop
     if loop is None or tuple(loop.states) != tuple(model.plant.states):
         raise reader.error("linearized_lyapunov needs a static controller u(x) on the plant's states", "kind",
                            suggestion="Use kind = \"static\" in [controller] with u written in the plant's "
                                       "states, or the `lyapunov` claim for dynamic controllers.")
-    return {"property": prop}
+    return LinearizedOptions(prop)
 
 
 def check_linearized_lyapunov(model: Model, claim: Claim) -> Finding:
@@ -50,7 +58,7 @@ def check_linearized_lyapunov(model: Model, claim: Claim) -> Finding:
         return Finding(None, "cannot linearize a non-smooth plant", {},
                        "f or g uses abs, sign, sat, ...; Theorem 1 needs smooth fields")
     c = linearized_certificate(system, loop.u, loop.f, outputs)
-    prop = claim.options["property"]
+    prop = claim.options.property
     ev = _evidence(c, prop)
     if c.in_x == "not AS":
         return Finding(False, c.summary, ev, c.reason)

@@ -14,15 +14,13 @@ unstabilizable), so the spec must say ``linearization = true`` to claim it of th
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.spec.loader import Claim
-from nlverify.claims.registry import ClaimKind, Finding, register
+from nlverify.claims.registry import ClaimKind, Finding, NoOptions, register
 from nlverify.model.system import LTIData, Model
 from nlverify.symbols.printer import format_matrix
 from nlverify.spec.reader import TableReader
@@ -149,8 +147,23 @@ def _require_linear(reader: TableReader, model: Model, uses_gain: bool = False) 
     return allow
 
 
+@dataclass(frozen=True)
+class LinearOptions:
+    """A linear-systems claim's options: whether it is about the Jacobian linearization."""
+
+    linearization: bool = False
+
+
+@dataclass(frozen=True)
+class HurwitzOptions:
+    """``hurwitz``: which matrix (A-BK, A-LC, A, closed_loop), and the linearization flag."""
+
+    matrix: str
+    linearization: bool = False
+
+
 def _read_needs(reader: TableReader, model: Model, *, outputs: bool = False, inputs: bool = False,
-                uses_gain: bool = False) -> Mapping[str, Any]:
+                uses_gain: bool = False) -> LinearOptions:
     linearization = _require_linear(reader, model, uses_gain)
     data = linear_data(model)
     if outputs and data.C is None:
@@ -158,7 +171,7 @@ def _read_needs(reader: TableReader, model: Model, *, outputs: bool = False, inp
                            suggestion="Give the plant C (lti) or outputs (other plant kinds).")
     if inputs and model.plant.m == 0:
         raise reader.error(f"claim kind '{reader.data.get('kind')}' needs a plant with inputs", "kind")
-    return {"linearization": linearization}
+    return LinearOptions(linearization)
 
 
 def _mode_evidence(mode: Mode, n: int, what: str) -> dict:
@@ -278,15 +291,15 @@ def check_observable(model: Model, claim: Claim) -> Finding:
 HURWITZ_MATRICES = ("A-BK", "A-LC", "A", "closed_loop")
 
 
-def read_hurwitz(reader: TableReader, model: Model) -> Mapping[str, Any]:
+def read_hurwitz(reader: TableReader, model: Model) -> HurwitzOptions:
     which = reader.string("matrix", choices=HURWITZ_MATRICES)
     if which == "closed_loop":
         reader.raw("linearization", None)
         if model.closed_loop is None:
             raise reader.error("matrix = \"closed_loop\" needs a closed loop, and the spec has none", "matrix",
                                suggestion="Add a [controller] table (or, for an lti plant, its gain K).")
-        return {"matrix": which}
-    options = dict(_read_needs(reader, model, outputs=which == "A-LC", uses_gain=which == "A-BK"))
+        return HurwitzOptions(which)
+    needs = _read_needs(reader, model, outputs=which == "A-LC", uses_gain=which == "A-BK")
     data = linear_data(model)
     if which == "A-BK" and data.K is None:
         raise reader.error("matrix = \"A-BK\" needs a gain K, and the spec gives none", "matrix",
@@ -294,8 +307,7 @@ def read_hurwitz(reader: TableReader, model: Model) -> Mapping[str, Any]:
     if which == "A-LC" and data.L is None:
         raise reader.error("matrix = \"A-LC\" needs an observer gain L, and the spec gives none", "matrix",
                            suggestion="Give plant.L (and plant.C) of the lti plant.")
-    options["matrix"] = which
-    return options
+    return HurwitzOptions(which, needs.linearization)
 
 
 def _hurwitz_matrix(model: Model, which: str) -> tuple[sp.Matrix, str]:
@@ -338,7 +350,7 @@ def _kink(model: Model, which: str, law: bool = True) -> str | None:
 
 
 def check_hurwitz(model: Model, claim: Claim) -> Finding:
-    which = claim.options["matrix"]
+    which = claim.options.matrix
     if which == "closed_loop" and (refused := refuse_time_varying(model, "the closed-loop Jacobian")) is not None:
         return refused
     kink = _kink(model, which)
@@ -367,7 +379,7 @@ def check_hurwitz(model: Model, claim: Claim) -> Finding:
     return Finding(False, f"{which} is not Hurwitz: {why}", evidence)
 
 
-def read_separation(reader: TableReader, model: Model) -> Mapping[str, Any]:
+def read_separation(reader: TableReader, model: Model) -> NoOptions:
     data = linear_data(model)
     if not data.plant_is_linear:
         raise reader.error("the separation principle is a fact about linear plants; this one is nonlinear",
@@ -377,7 +389,7 @@ def read_separation(reader: TableReader, model: Model) -> Mapping[str, Any]:
                            suggestion="Give plant.K, plant.L and plant.C of an lti plant (nlverify builds the "
                                       "observer loop of Eqs. (9)-(12)), or write the observer as a dynamic "
                                       "[controller] with u = -K x_hat.")
-    return {}
+    return NoOptions()
 
 
 def _coefficients(poly: sp.Poly) -> list[str]:

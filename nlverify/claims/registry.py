@@ -47,12 +47,18 @@ class Finding:
     certificates: tuple[Certificate, ...] = field(default=(), compare=False, repr=False)
 
 
-OptionReader = Callable[[TableReader, Model], Mapping[str, Any]]
+#: Reads a claim's options into its kind's typed, frozen option object (a dataclass).
+OptionReader = Callable[[TableReader, Model], Any]
 Check = Callable[[Model, Claim], Finding]
 
 
-def no_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
-    return {}
+@dataclass(frozen=True)
+class NoOptions:
+    """The option object of a kind that takes none."""
+
+
+def no_options(reader: TableReader, model: Model) -> NoOptions:
+    return NoOptions()
 
 
 @dataclass(frozen=True)

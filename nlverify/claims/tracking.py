@@ -18,14 +18,14 @@ is defined, and "global" needs that to be everywhere.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
+
 from typing import Any
 
 import sympy as sp
 
 from nlverify.spec.loader import Claim
 from nlverify.claims.registry import ClaimKind, Finding, register
-from nlverify.symbols.names import TIME
 from nlverify.model.system import Model
 from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
@@ -36,9 +36,15 @@ from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, 
 __all__ = ["read_tracking_options", "check_tracking_error"]
 
 
-def read_tracking_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
-    rate = reader.number("rate", None, positive=True)
-    return {"rate": rate}
+@dataclass(frozen=True)
+class TrackingOptions:
+    """``tracking_error``: an optional claimed exponential decay rate of the tracking error."""
+
+    rate: sp.Rational | None = None
+
+
+def read_tracking_options(reader: TableReader, model: Model) -> TrackingOptions:
+    return TrackingOptions(reader.number("rate", None, positive=True))
 
 
 def _expected_A(model: Model) -> sp.Matrix | None:
@@ -120,7 +126,7 @@ def check_tracking_error(model: Model, claim: Claim) -> Finding:
     evidence["rate_proof"] = rate_why
     if alpha is not None:
         evidence["decay_rate"] = format_expr(alpha)
-    claimed = claim.options.get("rate")
+    claimed = claim.options.rate
     if claimed is not None:
         ok, how = routh_hurwitz(A + claimed * sp.eye(A.rows))
         evidence["claimed_rate"] = format_expr(claimed)

@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 
 import sympy as sp
 
-from flint import arb, arb_mat, ctx
+from flint import arb, ctx
 
 from nlverify.budget import charge_operations
 from nlverify.symbols.names import as_sympy

@@ -13,7 +13,6 @@ from collections.abc import Callable
 import sympy as sp
 
 from nlverify.model.system import Controller, Plant
-from nlverify.symbols.parse import RESERVED_NAMES
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["CONTROLLER_KINDS", "read_controller"]

@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import keyword
 import re
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Protocol
 
 import sympy as sp
 
-from nlverify.errors import SpecError
 from nlverify.model.closed_loop import close_loop, lti_gain_controller
 from nlverify.model.system import Design, Model
 from nlverify.symbols.names import symbol

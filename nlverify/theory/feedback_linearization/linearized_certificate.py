@@ -32,7 +32,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
-from flint import fmpq
 
 from nlverify.symbols.names import as_sympy
 from nlverify.exact.ldl import positive_definite

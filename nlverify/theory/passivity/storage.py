@@ -23,7 +23,6 @@ from nlverify.exact.eigen import largest_shift
 from nlverify.exact.ldl import positive_semidefinite
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
-from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr, format_matrix
 
 __all__ = ["PassivityResult", "nonnegative", "el_passivity", "affine_passivity"]
