@@ -20,7 +20,7 @@ LAS on a region R (ball or box in ξ): c is the largest level with {V ≤ c} ⊆
 c = λ_min-bound · r² for a ball, min_i h_i² / (P⁻¹)_ii for a box), and −V' > 0 on {V ≤ c} \\ {0},
 proven first by ``QuadraticPart`` (−V' ≥ ξᵀ(W − √c Σ_j √P_jj Q_j)ξ: the exact quadratic part
 W = −(AᵀP + PA) against interval Hessians of the field on the hull of {V ≤ c}, Lagrange remainder;
-one positive-definiteness check, no subdivision), else by the box cover of ``theory.regions.smooth_las``.
+one positive-definiteness check, no subdivision), else by the box cover of ``interval.prover.SublevelProver``.
 
 UUB (Prop. 8 as stated: no gravity compensation, friction and load disturbance bounded): the
 nominal loop F0 (with u* and without the bounded terms) plus G(ξ)δ, G = (0, D⁻¹, 0, 0)-part,
@@ -54,6 +54,7 @@ from nlverify.interval.balls import ArbEvaluator, Unsupported
 from nlverify.interval.boxes import box_ball_map
 from nlverify.interval.outward import round_down, round_up
 from nlverify.interval.matrix import interval_positive_definite
+from nlverify.interval.prover import SublevelProver
 from nlverify.theory.energy.templates import Step
 from nlverify.exact.decide import decide_zero
 from nlverify.interval.hurwitz import routh_hurwitz
@@ -606,11 +607,9 @@ def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProo
 
     First the quadratic-part bound (``QuadraticPart``: κV against a Lagrange remainder, one interval
     Hessian per field component, no subdivision), with weights chosen for it; when it does not
-    reach the region's level, the box cover of ``theory.regions.smooth_las`` (interval Hessian of −V' near 0,
+    reach the region's level, the box cover of ``interval.prover`` (interval Hessian of −V' near 0,
     lower bounds of −V' elsewhere) with weights chosen for that, within ``budget``.
     """
-    from nlverify.theory.regions.smooth_las import _Prover
-
     steps: list[Step] = []
     el = model.plant.structure
     if any(sp.Matrix(el.F).has(f) for f in (sp.sign, sp.Abs, sp.Heaviside)):
@@ -686,7 +685,7 @@ def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProo
         size_guard(wh)
         u = sp.Matrix(wh.u)
         minus_vdot = -2 * (u.T * (wh.P * wh.F0))[0]  # product form: compiled as is, no expansion
-        prover = _Prover(wh.u, wh.P, wh.V, minus_vdot, budget)
+        prover = SublevelProver(wh.u, wh.P, wh.V, minus_vdot, budget)
     except Refused as exc:
         steps.append(Step("interval proof set-up", None, str(exc)))
         return RegionalProof(None, tuple(steps), evidence=tried)

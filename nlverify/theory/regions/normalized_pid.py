@@ -13,7 +13,7 @@ the integrator rows of Pe: −V' = −2eᵀP F_s − 2wᵀR ≥ −2eᵀP F_s �
     −V' ≥ g(e) := −2eᵀP F_s(e) − k (κ ‖ỹ‖² + ‖w‖² ‖ỹ‖² / κ).
 
 g is smooth, g(0) = 0, ∇g(0) = 0, and its Hessian at 0 is −(AᵀP + PA) − 2kκ Πᵀ BBᵀ Π (Π picks q̃),
-positive definite for κ small. So the interval prover of ``theory.regions.smooth_las`` (Hessian > 0 near 0,
+positive definite for κ small. So the interval prover of ``interval.prover`` (Hessian > 0 near 0,
 lower bounds elsewhere) applies to g: g > 0 on {V ≤ c} \\ {0} gives −V' > 0 there, and {V ≤ c}
 (compact, invariant) is in the region of attraction. A float only proposes P and κ.
 """
@@ -28,6 +28,7 @@ import sympy as sp
 
 from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
+from nlverify.interval.prover import SublevelProver
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
 from nlverify.model.el_control import build_controller
@@ -55,8 +56,6 @@ def _norm_bound(M: sp.Matrix) -> sp.Rational:
 def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> RegionalProof:
     """LAS on ``region`` through the smooth lower bound g of −V' (see above), within ``budget``
     (shared by the κ values tried)."""
-    from nlverify.theory.regions.smooth_las import _Prover
-
     steps: list[Step] = []
     control, plant = model.controller.structure, model.plant
     el = plant.structure
@@ -111,7 +110,7 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
         for factor in (1, 0.25, 0.0625, 4):
             kappa = sp.Rational(Fraction(guess * factor).limit_denominator(10**9)) or sp.Rational(1, 10**9)
             g = -2 * (u.T * wh.P * wh.F0)[0] - k * (kappa * y2 + w2 * y2 / kappa)
-            prover = _Prover(wh.u, wh.P, wh.V, g, budget)
+            prover = SublevelProver(wh.u, wh.P, wh.V, g, budget)
             ok, why = prover.prove(c)
             tried.append(f"kappa = {float(kappa):.3g}: {why}")
             if ok or prover.exhausted:

@@ -12,13 +12,13 @@ when ``certify.loop`` refuses the loop as not polynomial/rational (issue 3, sect
    (exact; V is convex). For ``{ estimate = true }``: bisection on c.
 3. V' = 2 e'P F(X0 + e) < 0 on {V <= c} \\ {0}: the box hull |e_i| <= sqrt(c (P^-1)_ii) of the
    ellipsoid is covered by boxes. On a neighbourhood box N of 0 the interval Hessian of -V' is
-   proven > 0 (preconditioned Weyl bound, ``theory.euler_lagrange.bounds.matrix_min_eig_lower``); with -V'(0) = 0
+   proven > 0 (preconditioned Weyl bound, ``interval.matrix.matrix_min_eig_lower``); with -V'(0) = 0
    and grad = 0 (both from F(X0) = 0) this gives -V' > 0 on N \\ {0} by Taylor's formula along
    segments (N convex). Every other box either misses {V <= c} or has a lower bound of -V' > 0;
    lower bounds are the best of the natural interval extension, the mean-value form and the
-   second-order Taylor form about the box centre (``_Bounder``). With V > 0 and {V <= c} compact,
-   {V <= c} is invariant and in the region of attraction. Nothing is sampled; a float only
-   proposes mu, A~ and the preconditioner.
+   second-order Taylor form about the box centre (the cover is ``interval.prover.SublevelProver``).
+   With V > 0 and {V <= c} compact, {V <= c} is invariant and in the region of attraction.
+   Nothing is sampled; a float only proposes mu, A~ and the preconditioner.
 
 -V' is compiled once, with its gradient and Hessian, into straight-line ball programs
 (``interval.balls.TaylorArbEvaluator``: exact forward-mode rules, no symbolic differentiation).
@@ -33,18 +33,15 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from flint import arb, arb_mat, ctx, fmpq
+from flint import ctx, fmpq
 
 from nlverify.budget import Budget
 from nlverify.exact.ldl import ldl_factors
-from nlverify.interval.boxes import Region as Box
-from nlverify.interval.cover import Settle, cover
 from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr
-from nlverify.interval.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
-from nlverify.interval.outward import round_up
-from nlverify.interval.matrix import matrix_min_eig_lower
+from nlverify.interval.balls import Unsupported, ball_matrix
+from nlverify.interval.prover import SublevelProver
 from nlverify.exact.decide import decide_zero
 from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite, lyapunov_matrix
@@ -175,161 +172,6 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
     return out
 
 
-def _box_balls(box) -> list[arb]:
-    # the ball is the hull of the two exact float ends: no rounding of a midpoint can leave a
-    # sliver of the box uncovered
-    return [arb(lo).union(arb(hi)) for lo, hi in box]
-
-
-class _Bounder:
-    """A sound lower bound of a function f over a box: the best of its natural interval extension,
-    the mean-value form f(c) + grad f(box) . d and (``second_order``) the Taylor form
-    f(c) + grad f(c) . d + d' Hess f(box) d / 2, with c the box centre and d in box - c.
-
-    Near the equilibrium the natural extension of -V' loses O(width) to the dependency problem
-    (P's large entries cancel in -2 e'P F(e) ~ |e|^2), the Taylor form only O(width^2 |Hess|).
-    """
-
-    def __init__(self, expr: sp.Expr, states, second_order: bool = False) -> None:
-        self.order = 2 if second_order else 1
-        self.box_eval = TaylorArbEvaluator(expr, states, order=self.order)
-        self.point_eval = TaylorArbEvaluator(expr, states, order=1) if second_order else None
-        self.value = ArbEvaluator(expr, states, cse=True)
-        self.k = len(states)
-
-    def lower_exceeds(self, box, level: arb) -> bool:
-        balls = _box_balls(box)
-        natural, grad, hess = self.box_eval.at(balls)
-        if natural > level:
-            return True
-        c = [arb((lo + hi) / 2) for lo, hi in box]  # a float inside the box: the mean-value theorem needs that
-        d = [b - x for b, x in zip(balls, c)]
-        if hess is None:
-            out = self.value.at(c)
-            for g, di in zip(grad, d):
-                out += g * di
-            return out > level
-        fc, gc, _ = self.point_eval.at(c)
-        mean = fc
-        taylor = fc
-        for i in range(self.k):
-            mean += grad[i] * d[i]
-            taylor += gc[i] * d[i] + hess[i][i] * int_power(d[i], 2) / 2
-            for j in range(i + 1, self.k):
-                taylor += hess[i][j] * (d[i] * d[j])  # the two symmetric halves of d'Hd / 2
-        return mean > level or taylor > level
-
-
-def _preconditioner_at_zero(H: TaylorArbEvaluator, k: int) -> arb_mat | None:
-    """S = L^-T for L L' = Hess(0) in floats: any invertible S keeps S'HS > 0 equivalent to H > 0,
-    and this one makes S'H(0)S close to I, so Weyl's bound loses little."""
-    _, _, H0 = H.at([arb(0)] * k)
-    M = np.array([[float(x.mid()) for x in row] for row in H0])
-    try:
-        Lc = np.linalg.cholesky((M + M.T) / 2)
-    except np.linalg.LinAlgError:
-        return None
-    Sf = np.linalg.inv(Lc).T
-    return arb_mat([[arb(float(x)) for x in row] for row in Sf])
-
-
-class _Prover:
-    """-V' > 0 on {V <= c} \\ {0}, for one c at a time (boxes counted over all calls)."""
-
-    def __init__(self, states, P: sp.Matrix, V, minus_vdot, budget: Budget):
-        # the budget counts interval operations as well as boxes: a box of a robot arm's large -V'
-        # costs a hundred times a pendulum's, and a count (unlike a clock) gives every machine the
-        # same answer
-        self.states, self.k, self.budget = states, len(states), budget
-        self.Pinv = P.inv()
-        # compiled once: V and -V' with their gradients (centred forms), -V' with its Hessian
-        self.V_b = _Bounder(V, states)
-        self.f_b = _Bounder(minus_vdot, states, second_order=True)
-        self.H_ev = TaylorArbEvaluator(minus_vdot, states, order=2)
-        self.S = _preconditioner_at_zero(self.H_ev, self.k)
-        # -V' = -2 e'P F(e) with F(0) = 0 proven exactly in _setup, so -V'(0) = 0 and
-        # grad(-V')(0) = -2 P F(0) - 2 dF(0)' P 0 = 0: no symbolic differentiation needed
-        self.grad_zero = True
-        self.boxes = 0
-        self.convex: list[Box] = []  # boxes about 0 with Hess(-V') > 0 proven, for every later level
-
-    def _hess_pd(self, box) -> bool:
-        _, _, H = self.H_ev.at(_box_balls(box))
-        M = arb_mat(H)
-        if self.S is not None:
-            M = self.S.transpose() * M * self.S
-        return matrix_min_eig_lower([[M[i, j] for j in range(self.k)] for i in range(self.k)]) > 0
-
-    def hull(self, c: sp.Rational) -> tuple[float, ...]:
-        """Half-widths (rounded up) of the box hull of {e'Pe <= c}: max e_i = sqrt(c (P^-1)_ii)."""
-        return tuple(round_up(float((arb(_fq(c * self.Pinv[i, i]).p) / arb(_fq(c * self.Pinv[i, i]).q)).sqrt().upper()))
-                     for i in range(self.k))
-
-    def convex_box(self, hull) -> Box | None:
-        """The largest scaled box s*hull on which Hess(-V') > 0 is proven."""
-        if not self.grad_zero:
-            return None
-        for s in (1.0, 0.5, 0.25, 0.125, 1 / 16, 1 / 32, 1 / 64, 1 / 256):
-            reg = Box("box", tuple(h * s for h in hull))
-            for done in self.convex:  # Hess(-V') > 0 on a box does not depend on the level c
-                if all(a <= b for a, b in zip(reg.size, done.size)):
-                    return done
-            tiny = 1e-3 * max(reg.size)
-            res = cover(reg.root(self.k), lambda b: Settle.DONE if self._hess_pd(b)
-                        else (Settle.STUCK if max(hi - lo for lo, hi in b) < tiny else Settle.SPLIT),
-                        self.budget, max_boxes=self.budget.max_boxes // 8)
-            self.boxes += res.boxes
-            if res.proven:
-                self.convex.append(reg)
-                return reg
-            if self.budget.exhausted():
-                return None
-        return None
-
-    @property
-    def exhausted(self) -> bool:
-        """The shared work budget is used up: later levels cannot be tried either."""
-        return self.budget.exhausted() is not None
-
-    def prove(self, c: sp.Rational) -> tuple[bool, str]:
-        hull = self.hull(c)
-        N = self.convex_box(hull)
-        if N is None and self.exhausted:
-            return False, self._budget()
-        if N is None:
-            return False, ("the Hessian of -V' could not be proven positive definite on any box about the "
-                           "equilibrium" if self.grad_zero else "-V'(0) = 0, grad -V'(0) = 0 not proven")
-        c_ball = arb(_fq(c).p) / arb(_fq(c).q)
-        zero_ball = arb(0)
-        tiny = 1e-4 * max(hull)
-
-        def classify(box):
-            if N.inside(box):
-                return Settle.DONE
-            # -V' first: on a robot arm it settles nearly every box, also outside {V <= c}
-            if self.f_b.lower_exceeds(box, zero_ball):
-                return Settle.DONE
-            if self.V_b.lower_exceeds(box, c_ball):
-                return Settle.DONE  # the box misses {V <= c}
-            return Settle.STUCK if max(hi - lo for lo, hi in box) < tiny else Settle.SPLIT
-
-        res = cover(tuple((-h, h) for h in hull), classify, self.budget)
-        count = res.boxes
-        self.boxes += count
-        if not res.proven and self.exhausted:
-            return False, self._budget()
-        if not res.proven:
-            return False, f"interval bounds could not show -V' > 0 on {{V <= {c}}} ({count} boxes)"
-        return True, (f"-V' > 0 on {{V <= {c}}} minus 0: interval Hessian of -V' > 0 on "
-                      f"{N.describe([s.name for s in self.states])} (with -V'(0) = 0, grad = 0 exact), and an "
-                      f"interval lower bound > 0 or V > c on every other box of the hull ({count} boxes)")
-
-
-    def _budget(self) -> str:
-        return (f"{self.budget.exhausted()} ({self.boxes} boxes); the loop's -V' is too costly to bound box by box "
-                "in this dimension, or the level is too close to the largest provable one")
-
-
 def _v_text(states, shift, P) -> str:
     e = sp.Matrix([s - x0 for s, x0 in zip(states, shift)])
     return format_expr(sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0])
@@ -350,7 +192,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
                            "a non-polynomial loop needs a region: { ball = r }, { box = ... } or { estimate = true }")
     try:
         states, shift, A, A_used, P, V, minus_vdot, pd_why = _setup(model)
-        prover = _Prover(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
+        prover = SublevelProver(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
     except _Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
     except Unsupported as exc:

@@ -1,0 +1,198 @@
+"""The generic interval prover: f > 0 on {V ≤ c} minus 0, box by box, within a work budget.
+
+For a quadratic V = xᵀPx (P ≻ 0) and a function f with f(0) = 0 and ∇f(0) = 0 (in the engines f
+is −V' or a smooth lower bound of it), ``SublevelProver.prove(c)`` covers the box hull
+|x_i| ≤ √(c (P⁻¹)_ii) of the ellipsoid {V ≤ c}:
+
+- on a neighbourhood box N of 0 the interval Hessian of f is proven positive definite
+  (``interval.matrix.matrix_min_eig_lower``, preconditioned so that the Hessian at 0 is close to
+  I); with f(0) = 0 and ∇f(0) = 0 this gives f > 0 on N minus 0 by Taylor's formula along segments
+  (N is convex);
+- every other box either misses {V ≤ c} (a lower bound of V above c) or has a lower bound of f
+  above 0 (``LowerBound``: the best of the natural interval extension, the mean-value form and the
+  second-order Taylor form about the box centre).
+
+Nothing is sampled; floats only propose the preconditioner and the centres. Work is counted
+(boxes, interval operations) by ``budget.Budget``, never timed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import sympy as sp
+from flint import arb, arb_mat
+
+from nlverify.budget import Budget
+from nlverify.exact.rounding import as_fmpq
+from nlverify.interval.balls import ArbEvaluator, TaylorArbEvaluator, int_power
+from nlverify.interval.boxes import Box, Region, box_balls
+from nlverify.interval.cover import Settle, cover
+from nlverify.interval.matrix import matrix_min_eig_lower
+from nlverify.interval.outward import round_up
+
+__all__ = ["LowerBound", "SublevelProver", "SublevelOutcome", "preconditioner_at_zero"]
+
+
+class LowerBound:
+    """A sound lower bound of f over a box: the best of its natural interval extension, the
+    mean-value form f(c) + ∇f(box)·d and (``second_order``) the Taylor form
+    f(c) + ∇f(c)·d + dᵀ∇²f(box)d / 2, with c the box centre and d in box − c.
+
+    Near the equilibrium the natural extension of −V' loses O(width) to the dependency problem
+    (P's large entries cancel in −2eᵀP F(e) ~ |e|²), the Taylor form only O(width² |Hess|).
+    """
+
+    def __init__(self, expr: sp.Expr, variables: Sequence[sp.Symbol], second_order: bool = False) -> None:
+        self.order = 2 if second_order else 1
+        self.box_eval = TaylorArbEvaluator(expr, variables, order=self.order)
+        self.point_eval = TaylorArbEvaluator(expr, variables, order=1) if second_order else None
+        self.value = ArbEvaluator(expr, variables, cse=True)
+        self.k = len(variables)
+
+    def exceeds(self, box: Box, level: arb) -> bool:
+        """f > level at every point of the box (proven; False when the bounds cannot show it)."""
+        balls = box_balls(box)
+        natural, grad, hess = self.box_eval.at(balls)
+        if natural > level:
+            return True
+        c = [arb((lo + hi) / 2) for lo, hi in box]  # a float inside the box: the mean-value theorem needs that
+        d = [b - x for b, x in zip(balls, c)]
+        if hess is None:
+            out = self.value.at(c)
+            for g, di in zip(grad, d):
+                out += g * di
+            return out > level
+        fc, gc, _ = self.point_eval.at(c)
+        mean = fc
+        taylor = fc
+        for i in range(self.k):
+            mean += grad[i] * d[i]
+            taylor += gc[i] * d[i] + hess[i][i] * int_power(d[i], 2) / 2
+            for j in range(i + 1, self.k):
+                taylor += hess[i][j] * (d[i] * d[j])  # the two symmetric halves of dᵀHd / 2
+        return mean > level or taylor > level
+
+
+def preconditioner_at_zero(hessian: TaylorArbEvaluator, k: int) -> arb_mat | None:
+    """S = L⁻ᵀ for LLᵀ = ∇²f(0) in floats: any invertible S keeps SᵀHS ≻ 0 equivalent to H ≻ 0,
+    and this one makes SᵀH(0)S close to I, so Weyl's bound loses little. None when the float
+    Hessian at 0 is not positive definite (then no preconditioning)."""
+    _, _, H0 = hessian.at([arb(0)] * k)
+    M = np.array([[float(x.mid()) for x in row] for row in H0])
+    try:
+        Lc = np.linalg.cholesky((M + M.T) / 2)
+    except np.linalg.LinAlgError:
+        return None
+    Sf = np.linalg.inv(Lc).T
+    return arb_mat([[arb(float(x)) for x in row] for row in Sf])
+
+
+class SublevelOutcome(NamedTuple):
+    """Whether f > 0 on {V ≤ c} minus 0 was proven (False: not proven), and why."""
+
+    holds: bool
+    detail: str
+
+
+class SublevelProver:
+    """f > 0 on {xᵀPx ≤ c} minus 0, for one level c at a time (boxes counted over all calls).
+
+    Precondition, proven by the caller (exactly: it is what makes the box N about 0 work):
+    f(0) = 0 and ∇f(0) = 0. For f = −V' = −2xᵀP F(x) both follow from F(0) = 0.
+    ``V`` is the expression xᵀPx over ``variables``; ``budget`` is shared by every level tried
+    (and by whatever else the caller charges to it).
+    """
+
+    #: the scales s of s·hull tried for the box N about 0, largest first
+    SCALES = (1.0, 0.5, 0.25, 0.125, 1 / 16, 1 / 32, 1 / 64, 1 / 256)
+
+    def __init__(self, variables: Sequence[sp.Symbol], P: sp.Matrix, V: sp.Expr, f: sp.Expr,
+                 budget: Budget) -> None:
+        # the budget counts interval operations as well as boxes: a box of a robot arm's large −V'
+        # costs a hundred times a pendulum's, and a count (unlike a clock) gives every machine the
+        # same answer
+        self.variables, self.k, self.budget = tuple(variables), len(variables), budget
+        self.Pinv = sp.Matrix(P).inv()
+        # compiled once: V and f with their gradients (centred forms), f with its Hessian
+        self.V_bound = LowerBound(V, self.variables)
+        self.f_bound = LowerBound(f, self.variables, second_order=True)
+        self.hessian = TaylorArbEvaluator(f, self.variables, order=2)
+        self.S = preconditioner_at_zero(self.hessian, self.k)
+        self.boxes = 0
+        self.convex: list[Region] = []  # boxes about 0 with ∇²f ≻ 0 proven, for every later level
+
+    def _hessian_positive(self, box: Box) -> bool:
+        _, _, H = self.hessian.at(box_balls(box))
+        M = arb_mat(H)
+        if self.S is not None:
+            M = self.S.transpose() * M * self.S
+        return matrix_min_eig_lower([[M[i, j] for j in range(self.k)] for i in range(self.k)]) > 0
+
+    def hull(self, c: sp.Rational) -> tuple[float, ...]:
+        """Half-widths (rounded up) of the box hull of {xᵀPx ≤ c}: max x_i = √(c (P⁻¹)_ii)."""
+        return tuple(round_up(float(arb(as_fmpq(c * self.Pinv[i, i])).sqrt().upper())) for i in range(self.k))
+
+    def convex_box(self, hull: Sequence[float]) -> Region | None:
+        """The largest scaled box s·hull on which ∇²f ≻ 0 is proven (None: none within the budget)."""
+        for s in self.SCALES:
+            reg = Region("box", tuple(h * s for h in hull))
+            for done in self.convex:  # ∇²f ≻ 0 on a box does not depend on the level c
+                if all(a <= b for a, b in zip(reg.size, done.size)):
+                    return done
+            tiny = 1e-3 * max(reg.size)
+            res = cover(reg.root(self.k), lambda b: Settle.DONE if self._hessian_positive(b)
+                        else (Settle.STUCK if max(hi - lo for lo, hi in b) < tiny else Settle.SPLIT),
+                        self.budget, max_boxes=self.budget.max_boxes // 8)
+            self.boxes += res.boxes
+            if res.proven:
+                self.convex.append(reg)
+                return reg
+            if self.budget.exhausted():
+                return None
+        return None
+
+    @property
+    def exhausted(self) -> bool:
+        """The shared work budget is used up: later levels cannot be tried either."""
+        return self.budget.exhausted() is not None
+
+    def prove(self, c: sp.Rational) -> SublevelOutcome:
+        hull = self.hull(c)
+        N = self.convex_box(hull)
+        if N is None and self.exhausted:
+            return SublevelOutcome(False, self._budget_text())
+        if N is None:
+            return SublevelOutcome(False, "the Hessian of -V' could not be proven positive definite on any box "
+                                          "about the equilibrium")
+        c_ball = arb(as_fmpq(c))
+        zero_ball = arb(0)
+        tiny = 1e-4 * max(hull)
+
+        def classify(box):
+            if N.inside(box):
+                return Settle.DONE
+            # f first: on a robot arm it settles nearly every box, also outside {V <= c}
+            if self.f_bound.exceeds(box, zero_ball):
+                return Settle.DONE
+            if self.V_bound.exceeds(box, c_ball):
+                return Settle.DONE  # the box misses {V <= c}
+            return Settle.STUCK if max(hi - lo for lo, hi in box) < tiny else Settle.SPLIT
+
+        res = cover(tuple((-h, h) for h in hull), classify, self.budget)
+        count = res.boxes
+        self.boxes += count
+        if not res.proven and self.exhausted:
+            return SublevelOutcome(False, self._budget_text())
+        if not res.proven:
+            return SublevelOutcome(False, f"interval bounds could not show -V' > 0 on {{V <= {c}}} ({count} boxes)")
+        names = [s.name for s in self.variables]
+        return SublevelOutcome(True, (
+            f"-V' > 0 on {{V <= {c}}} minus 0: interval Hessian of -V' > 0 on {N.describe(names)} (with -V'(0) = 0, "
+            f"grad = 0 exact), and an interval lower bound > 0 or V > c on every other box of the hull ({count} boxes)"))
+
+    def _budget_text(self) -> str:
+        return (f"{self.budget.exhausted()} ({self.boxes} boxes); the loop's -V' is too costly to bound box by box "
+                "in this dimension, or the level is too close to the largest provable one")
