@@ -30,8 +30,8 @@ def _system(F0, G, xi, delta0, d_rest, k_f2=0, dq_index=()):
 
 
 def _rational_P(P):
-    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: R._rationalize(float(P[min(i, j), max(i, j)])))
-    return Pr, (R._eig_bound(Pr, False), R._eig_bound(Pr, True))
+    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: R.proposed(P[min(i, j), max(i, j)]))
+    return Pr, R.eigenvalue_bounds(Pr)
 
 
 def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():

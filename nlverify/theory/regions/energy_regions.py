@@ -42,7 +42,7 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from flint import arb, arb_mat, fmpq
+from flint import arb, arb_mat
 
 from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
@@ -58,7 +58,9 @@ from nlverify.interval.prover import SublevelProver
 from nlverify.theory.energy.templates import Step
 from nlverify.exact.decide import decide_zero
 from nlverify.interval.hurwitz import routh_hurwitz
-from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite
+from nlverify.exact.eigen import containment_factor, eigenvalue_bound
+from nlverify.exact.ldl import positive_definite
+from nlverify.exact.rounding import above, as_fmpq, as_sympy as rational, below, nearest
 
 __all__ = ["REGION_KINDS", "Coordinates", "EllipsoidUUB", "QuadraticV", "RegionalProof", "UUBProof", "article_coordinates",
            "quadratic_v", "prove_regional", "prove_uub", "uub_system"]
@@ -156,26 +158,31 @@ class QuadraticV:
     hurwitz: str
 
 
-def _rationalize(x: float) -> sp.Rational:
-    if x == 0:
-        return sp.Integer(0)
-    scale = 10 ** (8 - int(math.floor(math.log10(abs(x)))))
-    return sp.Rational(round(x * scale), scale)
+def proposed(x: float) -> sp.Rational:
+    """A float proposal (an entry of P or T, a rest point) as the rational a proof then checks."""
+    return rational(nearest(float(x)))
 
 
-def _fq(x) -> fmpq:
-    x = sp.Rational(x)
-    return fmpq(int(x.p), int(x.q))
+def eigenvalue_bounds(P: sp.Matrix) -> tuple[sp.Rational, sp.Rational]:
+    """Rationals 0 < μ_min ≤ λ_min(P) and μ_max ≥ λ_max(P), proven by exact LDLᵀ (``exact.eigen``);
+    Refused when either cannot be proven (or μ_min is not positive: P is then of no use)."""
+    mu_max = eigenvalue_bound(P, "upper")
+    if mu_max is None:
+        raise Refused("could not prove a rational bound on the largest eigenvalue of P")
+    mu_min = eigenvalue_bound(P, "lower")
+    if mu_min is None or not mu_min > 0:
+        raise Refused("could not prove a positive rational bound on the smallest eigenvalue of P")
+    return mu_min, mu_max
 
 
-def _eig_bound(P: sp.Matrix, upper: bool) -> sp.Rational:
-    """A rational mu ≥ λ_max(P) (upper) or 0 < mu ≤ λ_min(P), proven by exact LDLᵀ."""
-    from nlverify.theory.regions.smooth_las import _Refused, _rational_bound
+def level_below(c: sp.Rational) -> sp.Rational:
+    """c rounded down to 7 significant digits, from c itself: its float may lie above c."""
+    return rational(below(Fraction(c)))
 
-    try:
-        return _rational_bound(P, upper)
-    except _Refused as exc:
-        raise Refused(str(exc)) from exc
+
+def level_above(c) -> sp.Rational:
+    """c (a rational, or a float already rounded outward) rounded up to 7 significant digits."""
+    return rational(above(Fraction(c)))
 
 
 def hurwitz_or_refuse(A_exact: sp.Matrix) -> str:
@@ -340,8 +347,7 @@ class QuadraticPartProof:
 
 
 def _fq_ball(x) -> arb:
-    q = _fq(x)
-    return arb(q.p) / arb(q.q)
+    return arb(as_fmpq(x))
 
 
 class FieldHessians:
@@ -583,9 +589,8 @@ def level_inside(region: Region, P: sp.Matrix, mu_min: sp.Rational) -> sp.Ration
     else:
         Pinv = sp.Matrix(P).inv()
         c = min(sp.Rational(Fraction(h)) ** 2 / Pinv[i, i] for i, h in enumerate(region.size))
-    # a smaller level is as good (its set is inside too): round down to 7 significant digits
-    scale = 10 ** (6 - int(math.floor(math.log10(float(c)))))
-    return sp.Rational(int(sp.floor(c * scale)), scale)
+    # a smaller level is as good (its set is inside too): round down
+    return level_below(c)
 
 
 def _sublevel_step(region: Region, c: sp.Rational, names) -> Step:
@@ -879,7 +884,7 @@ def _kappa(A: sp.Matrix, P: sp.Matrix) -> arb | None:
     Li = np.linalg.inv(L)
     lam = float(np.linalg.eigvalsh(Li @ ((Wf + Wf.T) / 2) @ Li.T).min())
     for slack in (1e-3, 1e-2, 0.1):
-        kap = _rationalize(lam * (1 - slack))
+        kap = rational(below(lam * (1 - slack)))  # kappa must stay below lambda_min: rounded down
         if kap <= 0:
             return None
         kb = arb(int(kap.p)) / arb(int(kap.q))
@@ -910,7 +915,7 @@ def whitening(P: sp.Matrix) -> sp.Matrix:
     Pf = np.array(sp.Matrix(P).evalf(30), dtype=float)
     Tf = np.linalg.inv(np.linalg.cholesky(Pf)).T  # upper triangular
     k = Pf.shape[0]
-    T = sp.Matrix(k, k, lambda i, j: _rationalize(float(Tf[i, j])) if j >= i else sp.Integer(0))
+    T = sp.Matrix(k, k, lambda i, j: proposed(Tf[i, j]) if j >= i else sp.Integer(0))
     if any(T[i, i] == 0 for i in range(k)):
         raise Refused("internal: the whitening matrix is singular")
     return T
@@ -1039,7 +1044,7 @@ class _Annulus:
         return float(v[bad].max()) if bad.any() else 0.0
 
     def prove(self, c1: sp.Rational, c2: sp.Rational) -> tuple[bool, str, float]:
-        lo_c, hi_c = arb(_fq(c1).p) / arb(_fq(c1).q), arb(_fq(c2).p) / arb(_fq(c2).q)
+        lo_c, hi_c = arb(as_fmpq(c1)), arb(as_fmpq(c2))
         hull = self.hull(c2)
         tiny = 1e-4 * max(hull)
         best = [math.inf]
@@ -1107,8 +1112,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budg
                       f"W = diag{_weights_text(weights)} chosen on float samples, rounded to rationals; {Q.pd}"))
     r0 = sp.Rational(Fraction(initial_radius))
     c2 = Q.mu_max * r0**2  # the ball |x| <= r0 lies inside {V <= c2}
-    scale = 10 ** (6 - int(math.floor(math.log10(float(c2)))))
-    c2 = sp.Rational(int(sp.ceiling(c2 * scale)), scale)  # rounded up: the ball stays inside
+    c2 = level_above(c2)  # rounded up: the ball stays inside
     guess = ann.propose_c1(c2)
     evidence = {"coordinates": sys_.coords.meaning, "bounded_inputs": list(sys_.inputs),
                 "P": [[str(v) for v in row] for row in Q.P.tolist()], "V": format_expr(Q.V)}
@@ -1120,12 +1124,12 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budg
         return UUBProof(None, tuple(steps), evidence=evidence)
     # the largest annulus first (most likely provable), then bisection on log c1 down to the
     # sampled non-decrease level; the smallest proven c1 wins
-    hi, lo = _rationalize(0.75 * float(c2)), max(guess, float(c2) * 1e-4)
+    hi, lo = proposed(0.75 * float(c2)), max(guess, float(c2) * 1e-4)
     ok, why, decay = ann.prove(hi, c2)
     tried.append({"c1": str(hi), "holds": ok, "detail": why})
     best = (hi, why, decay) if ok else None
     while best is not None and not ann.exhausted and float(best[0]) / lo > 1.3:
-        mid = _rationalize(math.sqrt(lo * float(best[0])))
+        mid = proposed(math.sqrt(lo * float(best[0])))
         good, w, d = ann.prove(mid, c2)
         tried.append({"c1": str(mid), "holds": good, "detail": w})
         if good:
@@ -1139,7 +1143,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budg
         return UUBProof(None, tuple(steps), boxes=ann.boxes, evidence=evidence)
     c1, why, decay = best
     steps.append(Step("V' < 0 on the annulus {c1 <= V <= c2}", True, why))
-    eta = round_up(float((arb(_fq(c1).p) / arb(_fq(c1).q) / (arb(_fq(Q.mu_min).p) / arb(_fq(Q.mu_min).q))).sqrt().upper()))
+    eta = round_up(float((arb(as_fmpq(c1)) / arb(as_fmpq(Q.mu_min))).sqrt().upper()))
     steps.append(Step("ultimate bound", True,
                       f"{{V <= {c1}}} ⊆ {{|x| <= {eta:.6g}}} (lambda_min(P) >= {Q.mu_min}, exact LDL'); "
                       f"|x(0)| <= {float(r0):g} gives V(x(0)) <= {c2} (lambda_max(P) <= {Q.mu_max}); "
@@ -1148,7 +1152,7 @@ def prove_uub(model: Model, initial_radius: float, drop_compensation: bool, budg
     Pinv = sp.Matrix(Q.P).inv()
     comp = []
     for i, nm in enumerate(names):
-        v = arb(_fq(c1 * Pinv[i, i]).p) / arb(_fq(c1 * Pinv[i, i]).q)
+        v = arb(as_fmpq(c1 * Pinv[i, i]))
         comp.append(f"|{nm}| <= {round_up(float(v.sqrt().upper())):.4g}")
     evidence["ultimate_box"] = ", ".join(comp)
     evidence.update({"c1": str(c1), "c2": str(c2), "eta": eta, "initial_radius": float(r0),
@@ -1246,7 +1250,7 @@ class EllipsoidUUB:
         if ok != 1 or not np.all(np.isfinite(root)) or np.linalg.norm(root) > 1e3:
             root = np.zeros(self.k)
         # components that are exactly 0 at the rest point (velocities) stay exactly 0
-        self.center = tuple(sp.Integer(0) if abs(v) < 1e-12 else _rationalize(float(v)) for v in root)
+        self.center = tuple(sp.Integer(0) if abs(v) < 1e-12 else proposed(v) for v in root)
         at_center = dict(zip(xi, self.center))
         shift = {s: c + s for s, c in zip(xi, self.center)}
         self.F = F1.xreplace(shift)
@@ -1305,11 +1309,11 @@ class EllipsoidUUB:
         else:
             # {y'P0y <= c0} ⊆ {y'Py <= lam c0} when lam P0 - P >= 0 (exact LDL' for the proof)
             P0, c0 = start
-            lam = _containment_factor(sp.Matrix(P0), Pm) if exact else _float_containment(P0, Pf)
+            lam = containment_factor(sp.Matrix(P0), Pm) if exact else _float_containment(P0, Pf)
             if lam is None:
                 return EllipsoidBound(False, "the earlier stage's ellipsoid is not proven inside {V <= c2}")
             c2f = _upper_float(_ball(lam) * _ball(sp.Rational(c0)))
-        c2 = _ceil_rational(c2f) if exact else c2f
+        c2 = level_above(c2f) if exact else c2f  # rounded up: the initial set stays inside
         c2b = _ball(c2)
         hull = [_upper_float((c2b * Pinv[i][i]).sqrt()) for i in range(k)]
         box = [arb(0, h) for h in hull]
@@ -1381,7 +1385,7 @@ class EllipsoidUUB:
         tau = arb(tau_f)
         kappa = None
         for slack in kappa_slack:
-            kap = arb(float(_rationalize(lam * (1 - slack))))
+            kap = arb(float(below(lam * (1 - slack))))  # below the float estimate; the check decides
             if interval_positive_definite([[M[a][c] - kap * Pb[a][c] - tau * U[a][c] for c in range(k)]
                                            for a in range(k)]):
                 kappa = kap
@@ -1404,12 +1408,18 @@ class EllipsoidUUB:
         # on {V <= c2}: -V' >= kappa_eff V - const - 2 lin sqrt(c2) = kappa_eff (V - v*)
         v_star = (const + 2 * lin * c2b.sqrt()) / kappa_eff
         c1f = _upper_float((1 + _ball(self.EPS)) ** 2 * v_star)
-        c1 = _ceil_rational(c1f) if exact else c1f
+        c1 = level_above(c1f) if exact else c1f  # rounded up: V' < 0 from c1 on needs c1 >= c1f
         c1b = _ball(c1)
         if not c1b < c2b:
             return EllipsoidBound(False, f"the ultimate level c1 = {c1f:.4g} is not below c2 = {float(c2):.4g}: the "
                                   "bounded inputs are too large for these gains on this ball", c1=c1f, c2=float(c2),
                                   kappa=float(kappa.mid()), kappa_eff=float(kappa_eff.lower()), b=float(v_star.upper()))
+        if not c1b > v_star:
+            # v* = 0: no input reaches the loop, V - v* = V only decays exponentially and no finite t1
+            # reaches {V <= 0}; that is stability (claim LAS), not an ultimate bound
+            return EllipsoidBound(False, "no bounded input reaches the loop (v* = 0): the ultimate set would be the "
+                                  "rest point itself, reached in no finite time; claim LAS instead", c1=c1f,
+                                  c2=float(c2))
         eta = _upper_float(arb(round_up(math.sqrt(sum(float(c) ** 2 for c in self.center)) * (1 + 1e-12)))
                            + (c1b / mu_min).sqrt())
         # V - v* <= (V0 - v*) exp(-kappa_eff t): the time to reach c1 from c2
@@ -1507,13 +1517,13 @@ def _rational_quadratic_v(Pf: np.ndarray, xi,
     """V = ξᵀPξ with P the float matrix rounded to rationals (8 digits); P ≻ 0 and its eigenvalue
     bounds exact."""
     k = Pf.shape[0]
-    P = sp.Matrix(k, k, lambda i, j: _rationalize(float(Pf[min(i, j), max(i, j)])))
-    ok, pd = _positive_definite(P)
-    if not ok:
-        raise Refused(f"the rounded Lyapunov matrix is not positive definite ({pd})")
+    P = sp.Matrix(k, k, lambda i, j: proposed(Pf[min(i, j), max(i, j)]))
+    pd = positive_definite(P)
+    if not pd.holds:
+        raise Refused(f"the rounded Lyapunov matrix is not positive definite ({pd.reason})")
     x = sp.Matrix(xi)
-    return QuadraticV(sp.ImmutableMatrix(P), sp.expand((x.T * P * x)[0]), pd, _eig_bound(P, False),
-                      _eig_bound(P, True), why)
+    mu_min, mu_max = eigenvalue_bounds(P)
+    return QuadraticV(sp.ImmutableMatrix(P), sp.expand((x.T * P * x)[0]), pd.reason, mu_min, mu_max, why)
 
 
 def _float_containment(P0, P: np.ndarray) -> float | None:
@@ -1524,24 +1534,6 @@ def _float_containment(P0, P: np.ndarray) -> float | None:
     except np.linalg.LinAlgError:
         return None
     return float(np.linalg.eigvalsh(Li @ P @ Li.T).max()) * (1 + 1e-9)
-
-
-def _containment_factor(P0: sp.Matrix, P: sp.Matrix) -> sp.Rational | None:
-    """A rational λ with λP0 − P ≻ 0 (exact LDLᵀ over QQ; a float eigenvalue proposes λ)."""
-    lam = _float_containment(P0, np.array(P.evalf(20), dtype=float))
-    if lam is None:
-        return None
-    for slack in (1e-6, 1e-3, 1e-1):
-        mu = sp.Rational(Fraction(lam * (1 + slack)).limit_denominator(10**9))
-        if mu > lam and _positive_definite(mu * P0 - P)[0]:
-            return mu
-    return None
-
-
-def _ceil_rational(x: float) -> sp.Rational:
-    """A rational ≥ x with 7 significant digits."""
-    scale = 10 ** (6 - int(math.floor(math.log10(abs(x))))) if x > 0 else 1
-    return sp.Rational(int(math.ceil(x * scale)) + 1, scale)
 
 
 def _group_bounds(c1: sp.Rational, P: sp.Matrix, center, names) -> dict[str, float]:

@@ -21,12 +21,13 @@ lower bounds elsewhere) applies to g: g > 0 on {V ≤ c} \\ {0} gives −V' > 0 
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
 from nlverify.budget import Budget
+from nlverify.exact.eigen import norm_bound
+from nlverify.exact.rounding import as_sympy as rational, nearest
 from nlverify.interval.boxes import Region
 from nlverify.interval.prover import SublevelProver
 from nlverify.model.closed_loop import close_loop
@@ -38,19 +39,6 @@ from nlverify.theory.regions.energy_regions import (RegionalProof, Refused, jaco
                                             size_guard, whiten)
 
 __all__ = ["prove_normalized_pid"]
-
-
-def _norm_bound(M: sp.Matrix) -> sp.Rational:
-    """A rational k ≥ ‖M‖₂, proven: k² I − MᵀM ⪰ 0 by exact LDLᵀ (floats only propose k)."""
-    from nlverify.theory.gains.conditions import exact_positive_definite
-
-    G = M.T * M
-    guess = float(np.linalg.norm(np.array(M.evalf(30), dtype=float), 2))
-    for slack in (1e-9, 1e-6, 1e-3, 1e-1):
-        k = sp.Rational(Fraction(guess * (1 + slack) + 1e-12).limit_denominator(10**9))
-        if exact_positive_definite(k**2 * sp.eye(G.rows) - G):
-            return k
-    raise Refused("could not bound the norm of eps*Ki exactly")
 
 
 def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> RegionalProof:
@@ -85,7 +73,10 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
     try:
         A = jacobian_at_zero(Fs, e)
         Q = quadratic_v(A, e)
-        k = _norm_bound(sp.Matrix(num(control.gains["eps"][0, 0] * control.gains["ki"])))
+        # k >= |eps Ki| (spectral norm), proven by k^2 I - (eps Ki)'(eps Ki) >= 0 (exact LDL')
+        k = norm_bound(sp.Matrix(num(control.gains["eps"][0, 0] * control.gains["ki"])))
+        if k is None:
+            raise Refused("could not bound the norm of eps*Ki exactly")
     except Refused as exc:
         steps.append(Step("quadratic V of the linearization", None, str(exc)))
         return RegionalProof(None, tuple(steps))
@@ -108,7 +99,7 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
         guess = max(float(np.linalg.norm(PvT, 2)) * math.sqrt(float(c)), 1e-12)
         tried = []
         for factor in (1, 0.25, 0.0625, 4):
-            kappa = sp.Rational(Fraction(guess * factor).limit_denominator(10**9)) or sp.Rational(1, 10**9)
+            kappa = rational(nearest(guess * factor)) or sp.Rational(1, 10**9)
             g = -2 * (u.T * wh.P * wh.F0)[0] - k * (kappa * y2 + w2 * y2 / kappa)
             prover = SublevelProver(wh.u, wh.P, wh.V, g, budget)
             ok, why = prover.prove(c)

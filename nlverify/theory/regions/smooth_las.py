@@ -31,12 +31,12 @@ import math
 from dataclasses import dataclass
 from fractions import Fraction
 
-import numpy as np
 import sympy as sp
-from flint import ctx, fmpq
+from flint import ctx
 
 from nlverify.budget import Budget
-from nlverify.exact.ldl import ldl_factors
+from nlverify.exact.ldl import positive_definite
+from nlverify.exact.rounding import as_sympy as rational, nearest
 from nlverify.model.system import Model
 from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr
@@ -44,7 +44,8 @@ from nlverify.interval.balls import Unsupported, ball_matrix
 from nlverify.interval.prover import SublevelProver
 from nlverify.exact.decide import decide_zero
 from nlverify.interval.hurwitz import routh_hurwitz
-from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite, lyapunov_matrix
+from nlverify.theory.feedback_linearization.linearized_certificate import lyapunov_matrix
+from nlverify.theory.regions.energy_regions import Refused, eigenvalue_bounds
 
 __all__ = ["SmoothProof", "prove_smooth_las"]
 
@@ -59,36 +60,6 @@ class SmoothProof:
     reason: str = ""
 
 
-class _Refused(Exception):
-    pass
-
-
-def _fq(x) -> fmpq:
-    x = sp.Rational(x)
-    return fmpq(int(x.p), int(x.q))
-
-
-def _psd_exact(M: sp.Matrix) -> bool:
-    factors, _ = ldl_factors([[_fq(M[i, j]) for j in range(M.cols)] for i in range(M.rows)])
-    return factors is not None
-
-
-def _rational_bound(P: sp.Matrix, upper: bool) -> sp.Rational:
-    """A rational mu >= lambda_max(P) (upper) or 0 < mu <= lambda_min(P), proven by exact LDL' of
-    +-(mu I - P); the float eigenvalue only proposes mu."""
-    ev = np.linalg.eigvalsh(np.array(P.evalf(30), dtype=float))
-    lam = ev.max() if upper else ev.min()
-    n = P.rows
-    for slack in (1e-9, 1e-6, 1e-3, 1e-1):
-        guess = lam * (1 + slack) if upper else lam * (1 - slack)
-        mu = sp.Rational(Fraction(guess).limit_denominator(10**9))
-        if upper and _psd_exact(mu * sp.eye(n) - P):
-            return mu
-        if not upper and mu > 0 and _psd_exact(P - mu * sp.eye(n)):
-            return mu
-    raise _Refused(f"could not prove a rational bound on the {'largest' if upper else 'smallest'} eigenvalue of P")
-
-
 def _loop(model: Model):
     loop = model.closed_loop
     if loop is not None:
@@ -96,12 +67,12 @@ def _loop(model: Model):
     elif model.plant.m == 0:
         states, field, point = model.plant.states, model.plant.f, model.plant.equilibrium
     else:
-        raise _Refused("the spec has no controller, so there is no closed loop to certify")
+        raise Refused("the spec has no controller, so there is no closed loop to certify")
     shift = []
     for s, v in zip(states, point):
         value = sp.nsimplify(model.numeric(as_sympy(v)))
         if not value.is_Rational:
-            raise _Refused(f"the equilibrium value {s.name} = {value} is not rational")
+            raise Refused(f"the equilibrium value {s.name} = {value} is not rational")
         shift.append(value)
     at = {s: s + x0 for s, x0 in zip(states, shift)}
     exprs = []
@@ -111,7 +82,7 @@ def _loop(model: Model):
             e = sp.nsimplify(e, rational=True)
         e = e.xreplace(at)
         if not e.free_symbols <= set(states):
-            raise _Refused(f"d{s.name}/dt has symbols other than the states after substituting parameters")
+            raise Refused(f"d{s.name}/dt has symbols other than the states after substituting parameters")
         exprs.append(e)
     return tuple(states), tuple(shift), sp.Matrix(exprs)
 
@@ -121,7 +92,7 @@ def _setup(model: Model):
     zero = {s: 0 for s in states}
     for s, fi in zip(states, F):
         if decide_zero(fi.xreplace(zero)) is not True:  # decide_zero simplifies when it must
-            raise _Refused(f"d{s.name}/dt is not proven zero at the equilibrium; X0 is not an equilibrium")
+            raise Refused(f"d{s.name}/dt is not proven zero at the equilibrium; X0 is not an equilibrium")
     # no simplify: entries that are not already rational numbers after substitution (cos(157/200)
     # in a robot arm's inertia) go the rational-approximation way, which is sound for rational
     # entries too; simplifying a robot arm's Jacobian costs seconds
@@ -129,15 +100,16 @@ def _setup(model: Model):
     A_used = A if all(a.is_Rational for a in A) else _rational_near(A)
     hurwitz, why = routh_hurwitz(A_used)
     if hurwitz is not True:
-        raise _Refused(f"the linearization A is not proven Hurwitz ({why}); a quadratic V from "
+        raise Refused(f"the linearization A is not proven Hurwitz ({why}); a quadratic V from "
                        "A'P + PA = -I cannot certify local asymptotic stability")
     P = lyapunov_matrix(A_used)
     if P is None:
-        raise _Refused("A'P + PA = -I has no unique exact solution")
+        raise Refused("A'P + PA = -I has no unique exact solution")
     P = sp.Matrix(P)
-    pd, pd_why = _positive_definite(P)
-    if not pd:
-        raise _Refused(pd_why)
+    pd = positive_definite(P)
+    if not pd.holds:
+        raise Refused(f"P is not proven positive definite: {pd.reason}")
+    pd_why = f"P is positive definite: {pd.reason}"
     e = sp.Matrix(states)
     V = sp.expand((e.T * P * e)[0])
     # not expanded: the product form is several times shorter (a Pelican arm: 271 against 542
@@ -158,7 +130,7 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
     try:
         balls = ball_matrix(A)
     except (Unsupported, KeyError) as exc:
-        raise _Refused(f"the Jacobian at the equilibrium cannot be evaluated in ball arithmetic ({exc})")
+        raise Refused(f"the Jacobian at the equilibrium cannot be evaluated in ball arithmetic ({exc})")
     finally:
         ctx.prec = old
     out = sp.zeros(A.rows, A.cols)
@@ -166,9 +138,11 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
         for j in range(A.cols):
             b = balls[i][j]
             if not b.is_finite() or b.rad() > 10.0 ** (-digits - 4):
-                raise _Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} could not be evaluated to "
+                raise Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} could not be evaluated to "
                                f"1e-{digits + 4} at the equilibrium (not finite, or too ill-conditioned)")
-            out[i, j] = sp.Rational(Fraction(b.mid().str(digits + 8, radius=False)).limit_denominator(10 ** digits))
+            # the ball's midpoint to digits + 8 decimals (more than a float holds), then the nearest
+            # rational with a denominator up to 10^digits
+            out[i, j] = rational(nearest(Fraction(b.mid().str(digits + 8, radius=False)), 10 ** digits))
     return out
 
 
@@ -193,7 +167,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
     try:
         states, shift, A, A_used, P, V, minus_vdot, pd_why = _setup(model)
         prover = SublevelProver(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
-    except _Refused as exc:
+    except Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
     except Unsupported as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev,
@@ -210,9 +184,8 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
     if any(shift):
         ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, shift)) + ")"
     try:
-        mu_max = _rational_bound(P, upper=True)
-        mu_min = _rational_bound(P, upper=False)
-    except _Refused as exc:
+        mu_min, mu_max = eigenvalue_bounds(P)
+    except Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
     if region.ball is not None:
         r = sp.Rational(region.ball.numerator, region.ball.denominator)
@@ -246,7 +219,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
                 c = c / 4
             else:
                 c = (lo + hi) / 2
-            c = sp.Rational(Fraction(float(c)).limit_denominator(10**6)) if c.q > 10**6 else c
+            c = rational(nearest(float(c), 10**6)) if c.q > 10**6 else c  # short levels, short LDL' pivots
             if lo is not None and hi is not None and hi - lo < lo / 50:
                 break
         if not ok:
