@@ -1,5 +1,5 @@
 """Regional certificates of the output-feedback loops (pd_observer, pi2d): CPU seconds per phase of
-``theory.regions.energy_regions.prove_regional`` and of the whole proof (not part of the tests).
+``theory.regions.prove_regional`` and of the whole proof (not part of the tests).
 
 Run:  PYTHONPATH=. python benchmarks/bench_regions.py [--before OLD_TREE]
 
@@ -31,18 +31,22 @@ CASES = [
 def whole(name: str, kind: str, size) -> dict:
     import inspect
 
+    from nlverify.interval.boxes import Region
     from nlverify.pipeline import load_spec
-    from nlverify.theory.regions import energy_regions as R
-    from nlverify.theory.energy.templates import Region
+
+    try:
+        from nlverify.theory.regions import prove_regional
+    except ImportError:  # an older tree (--before), before the regions package was split by job
+        from nlverify.theory.regions.energy_regions import prove_regional
 
     spec = load_spec(ROOT / "specs" / f"{name}.toml")
     t = time.process_time()
-    if "budget" in inspect.signature(R.prove_regional).parameters:  # work budgets (this tree)
+    if "budget" in inspect.signature(prove_regional).parameters:  # work budgets (this tree)
         from nlverify.budget import Budget
 
-        proof = R.prove_regional(spec.model, Region(kind, tuple(size)), Budget(20000, 200_000_000))
+        proof = prove_regional(spec.model, Region(kind, tuple(size)), Budget(20000, 200_000_000))
     else:  # an older tree (--before): its time budget
-        proof = R.prove_regional(spec.model, Region(kind, tuple(size)), seconds=20)
+        proof = prove_regional(spec.model, Region(kind, tuple(size)), seconds=20)
     return {"holds": proof.holds, "cpu_s": round(time.process_time() - t, 2), "boxes": proof.boxes,
             "method": proof.evidence.get("method", "")}
 
@@ -52,9 +56,11 @@ def phases(name: str, kind: str, size) -> dict:
     import numpy as np
     import sympy as sp
 
+    from nlverify.interval.boxes import Region
     from nlverify.pipeline import load_spec
-    from nlverify.theory.regions import energy_regions as R
-    from nlverify.theory.energy.templates import Region
+    from nlverify.theory.regions.coordinates import article_coordinates, jacobian_at_zero, transformed_field
+    from nlverify.theory.regions.quadratic_part import FieldHessians, QuadraticPart, quadratic_part_weights
+    from nlverify.theory.regions.quadratic_v import hurwitz_or_refuse, level_inside, quadratic_v
 
     out: dict = {}
     spec = load_spec(ROOT / "specs" / f"{name}.toml")
@@ -64,24 +70,24 @@ def phases(name: str, kind: str, size) -> dict:
         out[label] = round(time.process_time() - t0, 3)
 
     t = time.process_time()
-    coords = R.article_coordinates(spec.model)
-    F = R.transformed_field(spec.model, coords)
-    A = R.jacobian_at_zero(F, coords.xi)
-    why = R.hurwitz_or_refuse(A)
+    coords = article_coordinates(spec.model)
+    F = transformed_field(spec.model, coords)
+    A = jacobian_at_zero(F, coords.xi)
+    why = hurwitz_or_refuse(A)
     tic("field, Jacobian, Hurwitz", t)
     t = time.process_time()
-    H = R.FieldHessians(coords.xi, F)
+    H = FieldHessians(coords.xi, F)
     H0 = H.at_zero()
     tic("compile field Hessians", t)
     t = time.process_time()
-    w, est = R.quadratic_part_weights(np.array(A.evalf(30), dtype=float), H0, region)
+    w, est = quadratic_part_weights(np.array(A.evalf(30), dtype=float), H0, region)
     tic("weight screen (floats)", t)
     t = time.process_time()
-    Q = R.quadratic_v(A, coords.xi, w, why)
-    c = R.level_inside(region, Q.P, Q.mu_min)
+    Q = quadratic_v(A, coords.xi, w, why)
+    c = level_inside(region, Q.P, Q.mu_min)
     tic("rational P, LDL', level", t)
     t = time.process_time()
-    qp = R.QuadraticPart(H, sp.Matrix(Q.P), A)
+    qp = QuadraticPart(H, sp.Matrix(Q.P), A)
     tic("W, sqrt(P_jj) balls", t)
     t = time.process_time()
     res = qp.prove(c)

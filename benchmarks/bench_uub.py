@@ -19,14 +19,15 @@ from scipy.optimize import brentq
 
 from nlverify.budget import Budget
 from nlverify.pipeline import load_spec
-from nlverify.theory.regions import energy_regions as R
+from nlverify.theory.regions import uub
+from nlverify.theory.regions.results import UUBProof
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(model, label: str) -> None:
     cpu = time.process_time()
-    proof = R.prove_uub(model, 1.0, True, Budget(60000, 600_000_000))
+    proof = uub.prove_uub(model, 1.0, True, Budget(60000, 600_000_000))
     cpu = time.process_time() - cpu
     if not proof.holds:
         print(f"{label:<28} inconclusive in {cpu:.1f} s")
@@ -39,12 +40,12 @@ def _run(model, label: str) -> None:
 def main() -> None:
     spec = load_spec(ROOT / "specs" / "pendulum-pd-observer.toml")
     _run(spec.model, "ellipsoid (staged)")
-    saved = R._prove_uub_ellipsoid
-    R._prove_uub_ellipsoid = lambda *a, **k: R.UUBProof(None, ())
+    saved = uub.prove_uub_ellipsoid
+    uub.prove_uub_ellipsoid = lambda *a, **k: UUBProof(None, ())
     try:
         _run(spec.model, "annulus box cover only")
     finally:
-        R._prove_uub_ellipsoid = saved
+        uub.prove_uub_ellipsoid = saved
     rest = [brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -1, 1) for T in (-0.5, 0.0, 0.5)]
     print(f"{'simulated truth':<28} eta {max(math.sqrt(2) * abs(e) for e in rest):8.4g}   "
           f"e in [{min(rest):.4g}, {max(rest):.4g}] (rest points, T = -0.5, 0, 0.5)")

@@ -17,7 +17,10 @@ from scipy.optimize import brentq
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
 from nlverify.pipeline import load_spec
-from nlverify.theory.regions import energy_regions as R
+from nlverify.theory.regions import prove_regional, whitening
+from nlverify.theory.regions.coordinates import article_coordinates, jacobian_at_zero, transformed_field
+from nlverify.theory.regions.quadratic_v import quadratic_v
+from nlverify.theory.regions.uub_system import friction_bound_holds, uub_system
 from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
 
@@ -64,16 +67,16 @@ def test_observer_field_matches_hand_derivation(tmp_path):
     # m l^2 q'' = u - m g l sin q, u = -kd e_hat' - kp e_hat + m g l sin(q_d);
     # e_hat' = w + ld (e - e_hat), w' = lp (e - e_hat), so e_hat'' = lp (e - e_hat) + ld (e' - e_hat')
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40))
-    coords = R.article_coordinates(spec.model)
+    coords = article_coordinates(spec.model)
     e, de, eh, deh = coords.xi
     q_d = sp.Rational(1, 2)
     hand = sp.Matrix([de, (-8 * deh - 40 * eh + 20 * sp.sin(q_d) - 20 * sp.sin(q_d + e)) / 2,
                       deh, 400 * (e - eh) + 40 * (de - deh)])
-    F = R.transformed_field(spec.model, coords)
+    F = transformed_field(spec.model, coords)
     assert all(sp.simplify(a - b) == 0 for a, b in zip(F, hand))
     # the derivative the proof bounds is V' = 2 x'P F for the x'Px it proves positive definite
-    A = R.jacobian_at_zero(F, coords.xi)
-    Q = R.quadratic_v(A, coords.xi)
+    A = jacobian_at_zero(F, coords.xi)
+    Q = quadratic_v(A, coords.xi)
     x = sp.Matrix(coords.xi)
     vdot = sum(sp.diff(Q.V, s) * f for s, f in zip(coords.xi, hand))
     assert sp.expand(vdot - 2 * (x.T * sp.Matrix(Q.P) * F)[0]) == 0
@@ -83,13 +86,13 @@ def test_pi2d_field_matches_hand_derivation(tmp_path):
     # u = -kp q~ - kd theta + v, theta = qc + b q, qc' = -a theta, v' = -ki (q~ - theta);
     # in (q~, q', theta, z = v - u*): theta' = -a theta + b q', z' = -ki (q~ - theta)
     spec = _spec(tmp_path, PI2D.format(kp=90, b=60))
-    coords = R.article_coordinates(spec.model)
+    coords = article_coordinates(spec.model)
     qt, dq, th, z = coords.xi
     q_d = sp.Rational(1, 2)
     u_star = 20 * sp.sin(q_d)
     hand = sp.Matrix([dq, (-90 * qt - 8 * th + z + u_star - 20 * sp.sin(q_d + qt)) / 2,
                       -100 * th + 60 * dq, -4 * (qt - th)])
-    F = R.transformed_field(spec.model, coords)
+    F = transformed_field(spec.model, coords)
     assert all(sp.simplify(a - b) == 0 for a, b in zip(F, hand))
 
 
@@ -97,7 +100,7 @@ def test_uub_nominal_loop_and_input_matrix_by_hand(tmp_path):
     # without u* the plant sees delta = -m g l sin(q_d) - F - T through 1/(m l^2) in e''
     plant = 'friction = ["0.3*dq + 0.2*sign(dq)"]\nfriction_bound = [0.2, 0.3]\ndisturbance_bound = 0.25'
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), plant=plant)
-    sys_ = R.uub_system(spec.model, drop_compensation=True)
+    sys_ = uub_system(spec.model, drop_compensation=True)
     e, de, eh, deh = sys_.coords.xi
     nominal = (-8 * deh - 40 * eh + 20 * sp.sin(sp.Rational(1, 2)) - 20 * sp.sin(sp.Rational(1, 2) + e)) / 2
     assert sp.simplify(sys_.F0[1] - nominal) == 0  # the friction is taken out (it is a bounded input)
@@ -130,8 +133,8 @@ def test_unstable_observer_gains_never_pass(tmp_path):
     # slow observer: e_hat'' = lp (e - e_hat) + ld (e' - e_hat') with lp = ld = 1 and kd = 8 makes the
     # linearization unstable (checked below independently from the characteristic polynomial)
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=1, ld=1), 'region = { ball = 0.1 }')
-    A = R.jacobian_at_zero(R.transformed_field(spec.model, R.article_coordinates(spec.model)),
-                           R.article_coordinates(spec.model).xi)
+    A = jacobian_at_zero(transformed_field(spec.model, article_coordinates(spec.model)),
+                           article_coordinates(spec.model).xi)
     assert max(np.linalg.eigvals(np.array(A.evalf(), dtype=float)).real) > 0
     f = _finding(spec)
     assert f.holds is None and "not Hurwitz" in f.reason
@@ -234,12 +237,12 @@ def test_two_link_observer_loop_is_certified_and_the_size_guard_still_refuses(mo
     # the 8-state Pelican loop: -V' in product form through the compiled evaluator (forward-mode
     # Hessian, no symbolic expansion) proves ball 0.1 in seconds; the size guard stays for larger loops
     spec = load_spec(ROOT / "specs" / "pelican-pd-observer.toml")
-    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
+    proof = prove_regional(spec.model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
     assert proof.holds is True, [s.detail for s in proof.steps]
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]]), dtype=float)
     assert float(proof.level) <= np.linalg.eigvalsh(P).min() * 0.01 * (1 + 1e-12)
-    monkeypatch.setattr(R, "MAX_FIELD_OPS", 100)
-    refused = R.prove_regional(spec.model, Region("ball", (0.1,)), Budget(4000, 50_000_000))
+    monkeypatch.setattr(whitening, "MAX_FIELD_OPS", 100)
+    refused = prove_regional(spec.model, Region("ball", (0.1,)), Budget(4000, 50_000_000))
     assert refused.holds is None
     assert any("operations" in s.detail for s in refused.steps if s.holds is None)
 
@@ -247,10 +250,10 @@ def test_two_link_observer_loop_is_certified_and_the_size_guard_still_refuses(mo
 def test_declared_friction_bound_is_checked():
     F = sp.Matrix([sp.Symbol("dq") * sp.Rational(3, 10) + sp.Rational(1, 5) * sp.sign(sp.Symbol("dq"))])
     dq = (sp.Symbol("dq"),)
-    assert R.friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(3, 10))[0]
-    ok, why = R.friction_bound_holds(F, dq, sp.Rational(1, 10), sp.Rational(3, 10))
+    assert friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(3, 10))[0]
+    ok, why = friction_bound_holds(F, dq, sp.Rational(1, 10), sp.Rational(3, 10))
     assert not ok and "k_f1 >= 0.2" in why
-    assert not R.friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(1, 10))[0]
+    assert not friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(1, 10))[0]
 
 
 def test_understated_friction_bound_never_passes(tmp_path):

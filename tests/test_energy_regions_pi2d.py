@@ -16,7 +16,8 @@ import sympy as sp
 
 from nlverify.claims.registry import lookup
 from nlverify.pipeline import load_spec
-from nlverify.theory.regions import energy_regions as R
+from nlverify.theory.regions.coordinates import article_coordinates, transformed_field
+from nlverify.theory.regions.quadratic_part import FieldHessians, QuadraticPart, dominating_matrix, is_linear
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "pelican-pi2d.toml"
@@ -26,7 +27,7 @@ SPEC = ROOT / "specs" / "pelican-pi2d.toml"
 def _quadratic_part(F, xs, P):
     F, P = sp.Matrix(F), sp.Matrix(P)
     A = F.jacobian(xs).xreplace({x: 0 for x in xs})
-    return R.QuadraticPart(R.FieldHessians(xs, F), P, A)
+    return QuadraticPart(FieldHessians(xs, F), P, A)
 
 
 def test_scalar_bound_is_sound_and_nearly_tight():
@@ -114,8 +115,8 @@ def _jacobian(f, k=8, h=1e-6):
 def test_hand_loop_agrees_with_the_compiled_field():
     # a guard for the test itself: the hand loop is the same system as the spec's
     spec = load_spec(SPEC)
-    coords = R.article_coordinates(spec.model)
-    F = sp.lambdify(coords.xi, list(R.transformed_field(spec.model, coords)), "numpy")
+    coords = article_coordinates(spec.model)
+    F = sp.lambdify(coords.xi, list(transformed_field(spec.model, coords)), "numpy")
     pts = np.random.default_rng(2).uniform(-0.3, 0.3, (20, 8))
     ours = _pelican_pi2d(pts)
     theirs = np.array([[float(v) for v in F(*row)] for row in pts])
@@ -177,9 +178,9 @@ def test_only_degree_one_polynomials_skip_their_hessian():
     x, y = sp.symbols("x y", real=True)
     linear = [3 * x - y, sp.sqrt(2) * x + sp.cos(1) * y]
     other = [x * y, x**2, sp.sin(x), sp.exp(x), sp.sqrt(x), x / (1 + y**2), sp.Abs(x), 1 / x]
-    assert all(R._is_linear(f, (x, y)) for f in linear)
-    assert not any(R._is_linear(f, (x, y)) for f in other)
-    assert R.FieldHessians((x, y), sp.Matrix([3 * x - y, x * y])).nonlinear == [1]
+    assert all(is_linear(f, (x, y)) for f in linear)
+    assert not any(is_linear(f, (x, y)) for f in other)
+    assert FieldHessians((x, y), sp.Matrix([3 * x - y, x * y])).nonlinear == [1]
 
 
 def test_dominating_matrix_bounds_every_member_of_the_interval_matrix():
@@ -197,7 +198,7 @@ def test_dominating_matrix_bounds_every_member_of_the_interval_matrix():
         Rd = np.abs(rng.normal(size=(k, k))) * 10.0 ** rng.integers(-6, 1)
         Rd = (Rd + Rd.T) / 2
         H = [[arb(float(Hm[a, b]), float(Rd[a, b])) for b in range(k)] for a in range(k)]
-        Q, why = R.dominating_matrix(H)
+        Q, why = dominating_matrix(H)
         assert why is None
         Qf = np.array([[float(x.upper()) for x in row] for row in Q])
         for _ in range(50):

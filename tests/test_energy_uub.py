@@ -16,22 +16,26 @@ from scipy.optimize import brentq
 
 from nlverify.claims.registry import lookup
 from nlverify.pipeline import load_spec
-from nlverify.theory.regions import energy_regions as R
+from nlverify.theory.regions import Refused
+from nlverify.theory.regions.coordinates import Coordinates
+from nlverify.theory.regions.ellipsoid import EllipsoidUUB
+from nlverify.theory.regions.quadratic_v import eigenvalue_bounds, float_lyapunov, proposed
+from nlverify.theory.regions.uub_system import UUBSystem, uub_system
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _system(F0, G, xi, delta0, d_rest, k_f2=0, dq_index=()):
-    coords = R.Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))), "test")
+    coords = Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))), "test")
     from flint import arb
 
-    return R.UUBSystem(coords, sp.Matrix(F0), sp.Matrix(G), arb(0), sp.Rational(k_f2), tuple(dq_index), (),
+    return UUBSystem(coords, sp.Matrix(F0), sp.Matrix(G), arb(0), sp.Rational(k_f2), tuple(dq_index), (),
                        sp.Matrix(delta0), sp.Rational(d_rest))
 
 
 def _rational_P(P):
-    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: R.proposed(P[min(i, j), max(i, j)]))
-    return Pr, R.eigenvalue_bounds(Pr)
+    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: proposed(P[min(i, j), max(i, j)]))
+    return Pr, eigenvalue_bounds(Pr)
 
 
 def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
@@ -41,7 +45,7 @@ def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
     # V' < 0 for V > d^2/a^2, i.e. exactly |y| > d/a; the proof adds the 5 % of eps and a grid in tau.
     x = sp.Symbol("x", real=True)
     a, c, d = 3, sp.Rational(6, 5), sp.Rational(1, 2)
-    E = R.EllipsoidUUB(_system([-a * x], [[1]], [x], [c], d))
+    E = EllipsoidUUB(_system([-a * x], [[1]], [x], [c], d))
     assert abs(float(E.center[0]) - 0.4) < 1e-8
     bd = E.bound(sp.Matrix([[1]]), 1.0, (sp.Integer(1), sp.Integer(1)))
     assert bd.holds, bd.detail
@@ -61,11 +65,11 @@ def test_damped_oscillator_bound_contains_the_constant_input_rest_points():
     # ultimate bound on |x1| for |delta| <= d is d / k = d, reached by delta = +-d constant)
     x1, x2 = sp.symbols("x1 x2", real=True)
     d = sp.Rational(1, 4)
-    E = R.EllipsoidUUB(_system([x2, -x1 - 3 * x2], [[0], [1]], [x1, x2], [0], d))
+    E = EllipsoidUUB(_system([x2, -x1 - 3 * x2], [[0], [1]], [x1, x2], [0], d))
     A = np.array([[0.0, 1.0], [-1.0, -3.0]])
     best = math.inf
     for w in ((1, 1), (1, 0.1), (10, 1), (1, 10)):
-        P, mu = _rational_P(R.float_lyapunov(A, w))
+        P, mu = _rational_P(float_lyapunov(A, w))
         bd = E.bound(P, 5.0, mu)  # a linear loop: c1 does not depend on the initial ball
         assert bd.holds, bd.detail
         Pf = np.array(P, dtype=float)
@@ -83,10 +87,10 @@ def test_friction_term_uses_up_the_decay_when_it_exceeds_the_damping():
     # x' = v, v' = -x - v + delta, |delta| <= k_f2 |v|: with k_f2 = 5 the input can undo the damping
     # (v' = -x + 4v for delta = 5v is unstable), so no bound may hold
     x, v = sp.symbols("x v", real=True)
-    E = R.EllipsoidUUB(_system([v, -x - v], [[0], [1]], [x, v], [0], sp.Rational(1, 10), k_f2=5, dq_index=(1,)))
+    E = EllipsoidUUB(_system([v, -x - v], [[0], [1]], [x, v], [0], sp.Rational(1, 10), k_f2=5, dq_index=(1,)))
     A = np.array([[0.0, 1.0], [-1.0, -1.0]])
     for w in ((1, 1), (1, 10), (10, 1), (1, 0.1)):
-        P, mu = _rational_P(R.float_lyapunov(A, w))
+        P, mu = _rational_P(float_lyapunov(A, w))
         assert not E.bound(P, 1.0, mu).holds
 
 
@@ -161,8 +165,8 @@ def test_claims_below_the_true_offset_never_pass(name, T):
 def test_coulomb_friction_left_in_the_loop_is_refused_by_the_ellipsoid():
     # without friction_bound the sign(q') stays in the field: the mean value theorem does not apply
     x, v = sp.symbols("x v", real=True)
-    with pytest.raises(R.Refused, match="not differentiable"):
-        R.EllipsoidUUB(_system([v, -x - v - sp.sign(v) / 10], [[0], [1]], [x, v], [0], sp.Rational(1, 10)))
+    with pytest.raises(Refused, match="not differentiable"):
+        EllipsoidUUB(_system([v, -x - v - sp.sign(v) / 10], [[0], [1]], [x, v], [0], sp.Rational(1, 10)))
 
 
 def test_cubic_damping_bound_contains_the_true_ultimate_set():
@@ -172,7 +176,7 @@ def test_cubic_damping_bound_contains_the_true_ultimate_set():
     # (1.05) d; it must contain [-r, r] and be the linear bound, not more
     x = sp.Symbol("x", real=True)
     d = sp.Integer(1)
-    E = R.EllipsoidUUB(_system([-x - x**3], [[1]], [x], [0], d))
+    E = EllipsoidUUB(_system([-x - x**3], [[1]], [x], [0], d))
     bd = E.bound(sp.Matrix([[1]]), 2.0, (sp.Integer(1), sp.Integer(1)))
     assert bd.holds, bd.detail
     r = brentq(lambda s: s + s**3 - 1, 0, 1)
@@ -226,7 +230,7 @@ def test_pi2d_ultimate_bound_contains_the_constant_load_rest_points(tmp_path):
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
     xc = np.array([float(sp.Rational(v)) for v in ev["center"]])
     c1 = float(sp.Rational(ev["c1"]))
-    sys_ = R.uub_system(spec.model, drop_compensation=False)
+    sys_ = uub_system(spec.model, drop_compensation=False)
     for T in (-0.2, 0.2):
         rest = {s: v for s, v in zip(sys_.coords.xi, (0, 0, 0, -sp.Rational(T)))}
         assert all(sp.simplify(e) == 0 for e in (sys_.F0 + sys_.G * sp.Rational(T)).xreplace(rest))

@@ -55,7 +55,7 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     if not isinstance(control, ELControl):
         raise reader.error("energy_lyapunov needs one of the article's EL controller kinds", "kind",
                            suggestion="Use controller kind pd_gravity, dirty_derivative, pid, pid_saturated, pd_observer or pi2d.")
-    from nlverify.theory.regions.energy_regions import REGION_KINDS
+    from nlverify.theory.regions import REGION_KINDS
 
     kind = control.kind
     regional = kind in REGION_KINDS or kind == "pid_normalized"
@@ -154,7 +154,7 @@ def check_energy(model: Model, claim: Claim) -> Finding:
             return finding
         if kind in E.STRICT_KINDS:
             return _check_strict_kind(model, opts)
-        from nlverify.theory.regions.energy_regions import REGION_KINDS
+        from nlverify.theory.regions import REGION_KINDS
 
         if kind in REGION_KINDS or kind == "pid_normalized":
             return _check_regional(model, opts)
@@ -278,7 +278,7 @@ def _check_regional(model: Model, opts) -> Finding:
     """pd_observer (Prop. 8) and pi2d (Prop. 7): the quadratic V of the linearization, proven on a
     region (LAS) or on an annulus with bounded inputs (UUB)."""
     from nlverify.interval.boxes import Region
-    from nlverify.theory.regions import energy_regions as R
+    from nlverify.theory import regions as R
 
     kind = model.controller.structure.kind
     prop = _PROPOSITION[kind]
@@ -313,7 +313,7 @@ def _check_regional(model: Model, opts) -> Finding:
     if opts["region"] is None:
         evidence["note"] = "no region given: the default ball of radius 0.2 in x"
     if kind == "pid_normalized":
-        from nlverify.theory.regions.normalized_pid import prove_normalized_pid
+        from nlverify.theory.regions import prove_normalized_pid
 
         evidence["template"] = ("quadratic V = e'Pe of the linearization; the normalization y~/(1 + |y~|) is not C^2 "
                                 "at 0, so -V' is bounded below by a smooth g (its remainder is at most "

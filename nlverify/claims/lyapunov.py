@@ -294,7 +294,7 @@ def _smooth_applies(options) -> bool:
 
 
 def _check_smooth(model: Model, options) -> Finding:
-    from nlverify.theory.regions.smooth_las import prove_smooth_las
+    from nlverify.theory.regions import prove_smooth_las
 
     proof = prove_smooth_las(model, options["region"])
     ev = dict(proof.evidence)

@@ -34,9 +34,12 @@ from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
 from nlverify.model.el_control import build_controller
 from nlverify.symbols.printer import format_expr
-from nlverify.theory.energy.templates import Step
-from nlverify.theory.regions.energy_regions import (RegionalProof, Refused, jacobian_at_zero, level_inside, quadratic_v,
-                                            size_guard, whiten)
+from nlverify.proof import Step
+from nlverify.theory.regions.coordinates import jacobian_at_zero
+from nlverify.theory.regions.quadratic_v import level_inside, quadratic_v
+from nlverify.theory.regions.refused import Refused
+from nlverify.theory.regions.results import RegionalProof
+from nlverify.theory.regions.whitening import size_guard, whiten
 
 __all__ = ["prove_normalized_pid"]
 

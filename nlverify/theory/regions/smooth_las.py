@@ -45,7 +45,8 @@ from nlverify.interval.prover import SublevelProver
 from nlverify.exact.decide import decide_zero
 from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.theory.feedback_linearization.linearized_certificate import lyapunov_matrix
-from nlverify.theory.regions.energy_regions import Refused, eigenvalue_bounds
+from nlverify.theory.regions.quadratic_v import eigenvalue_bounds
+from nlverify.theory.regions.refused import Refused
 
 __all__ = ["SmoothProof", "prove_smooth_las"]
 
