@@ -261,3 +261,36 @@ def test_understated_friction_bound_never_passes(tmp_path):
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'property = "UUB"\ninitial_ball = 0.2', plant)
     f = _finding(spec)
     assert f.holds is None and "friction_bound is not verified" in f.reason
+
+
+# -- the proven V handed on as a typed certificate ------------------------------------------------
+def test_regional_certificate_is_the_proven_v_over_the_loop_states(tmp_path):
+    # V(X) at X = X0 + M xi equals xi'P xi exactly (P and the level as in the evidence), and V'
+    # computed from the certificate alone, along the spec's loop, is negative on {V = c}
+    from nlverify.proof import Decrease
+
+    spec = _spec(tmp_path, PI2D.format(kp=90, b=60), 'region = { box = [0.2, 1, 1, 1] }')
+    proof = prove_regional(spec.model, Region("box", (0.2, 1, 1, 1)), Budget(20000, 200_000_000))
+    assert proof.holds is True
+    (cert,) = proof.certificates
+    loop = spec.model.closed_loop
+    assert cert.decrease is Decrease.SUBLEVEL and cert.level == proof.level and cert.states == tuple(loop.states)
+    coords = article_coordinates(spec.model)
+    P = sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]])
+    X = coords.substitution(loop.states)
+    for xi in ([sp.Rational(1, 10), 0, sp.Rational(-1, 3), 2], [sp.Rational(-1, 50), sp.Rational(7, 9), 0, 0]):
+        at = {s: X[s].xreplace(dict(zip(coords.xi, xi))) for s in loop.states}
+        assert sp.simplify(cert.V.xreplace(at) - (sp.Matrix(xi).T * P * sp.Matrix(xi))[0]) == 0
+    num = spec.model.numeric
+    f = sp.lambdify(loop.states, [num(fi) for fi in loop.f])
+    grad = sp.lambdify(loop.states, [sp.diff(cert.V, s) for s in loop.states])
+    X0 = np.array([float(num(v)) for v in loop.equilibrium])
+    Minv = np.linalg.inv(np.array(coords.M, dtype=float))
+    Pf = np.array(P, dtype=float)
+    L = np.linalg.cholesky(Pf)
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        d = rng.normal(size=4)
+        xi = np.linalg.solve(L.T, d / np.linalg.norm(d) * math.sqrt(float(cert.level)))
+        pt = X0 + np.linalg.solve(Minv, xi)
+        assert np.dot(grad(*pt), f(*pt)) < 0

@@ -26,7 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _system(F0, G, xi, delta0, d_rest, k_f2=0, dq_index=()):
-    coords = Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))), "test")
+    coords = Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))),
+                         "test", tuple(xi))
     from flint import arb
 
     return UUBSystem(coords, sp.Matrix(F0), sp.Matrix(G), arb(0), sp.Rational(k_f2), tuple(dq_index), (),
@@ -236,3 +237,79 @@ def test_pi2d_ultimate_bound_contains_the_constant_load_rest_points(tmp_path):
         assert all(sp.simplify(e) == 0 for e in (sys_.F0 + sys_.G * sp.Rational(T)).xreplace(rest))
         y = np.array([0, 0, 0, -T]) - xc
         assert y @ P @ y <= c1
+
+
+# -- the proven V handed on as a typed certificate ------------------------------------------------
+def _two_oscillators(delta0):
+    # x1' = x2, x2' = -x1 - 3 x2 + delta, and the same pair without input: a 4-state linear loop
+    # (the staged path wants the article's four blocks), |delta - delta0| <= 1/10
+    x = sp.symbols("x1:5", real=True)
+    F0 = [x[1], -x[0] - 3 * x[1], x[3], -x[2] - 3 * x[3]]
+    return _system(F0, [[0], [1], [0], [0]], x, [delta0], sp.Rational(1, 10)), x
+
+
+def test_uub_certificates_are_the_proven_stage_ellipsoids():
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions.staged_ellipsoid import prove_uub_ellipsoid
+
+    sys_, x = _two_oscillators(0)
+    proof = prove_uub_ellipsoid(sys_, 1.0)
+    assert proof.holds is True, [s.detail for s in proof.steps]
+    stages = proof.evidence["stages"]
+    assert len(proof.certificates) == len(stages) >= 1
+    center = [sp.Rational(v) for v in proof.evidence["center"]]
+    y = sp.Matrix(x) - sp.Matrix(center)
+    for cert, stage in zip(proof.certificates, stages):
+        assert cert.decrease is Decrease.INVARIANT and cert.states == x
+        assert cert.level == sp.Rational(stage["c2"])
+        P = sp.Matrix([[sp.Rational(v) for v in row] for row in stage["P"]])
+        assert sp.expand(cert.V - (y.T * P * y)[0]) == 0  # X = xi here: the very V of the stage
+    # {V <= c2} is invariant along the loop itself (delta = 0 is one of the inputs): V' < 0 on V = c2
+    cert, P = proof.certificates[0], np.array(sp.Matrix(stages[0]["P"]).applyfunc(sp.Rational), dtype=float)
+    grad = sp.lambdify(x, [sp.diff(cert.V, s) for s in x])
+    c2, xc = float(cert.level), np.array([float(c) for c in center])
+    rng = np.random.default_rng(3)
+    L = np.linalg.cholesky(P)
+    for _ in range(200):
+        d = rng.normal(size=4)
+        pt = xc + np.linalg.solve(L.T, d / np.linalg.norm(d) * math.sqrt(c2))
+        f = [pt[1], -pt[0] - 3 * pt[1], pt[3], -pt[2] - 3 * pt[3]]
+        assert np.dot(grad(*pt), f) < 0
+
+
+def test_no_certificate_when_the_proof_is_about_another_law():
+    # delta0 = -B u* != 0: the proof is about the law without u*, so the spec's loop (delta = 0, far
+    # outside |delta - delta0| <= 1/10) is not covered and no certificate may be handed on
+    from nlverify.theory.regions.staged_ellipsoid import prove_uub_ellipsoid
+
+    sys_, _ = _two_oscillators(sp.Rational(1, 2))
+    proof = prove_uub_ellipsoid(sys_, 1.0)
+    assert proof.holds is True, [s.detail for s in proof.steps]
+    assert proof.certificates == ()
+
+
+def test_pi2d_uub_certificate_over_the_loop_states(tmp_path):
+    # the same claim as above, through prove_uub: V over the loop's own states (q, q', v, qc) equals
+    # (xi - xi*)'P(xi - xi*) at X = X0 + M xi, exactly, at rational points
+    from nlverify.budget import Budget
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions import prove_uub
+
+    path = tmp_path / "pi2d.toml"
+    path.write_text(PI2D_UUB)
+    spec = load_spec(path)
+    proof = prove_uub(spec.model, 0.3, False, Budget(20000, 200_000_000))
+    assert proof.holds is True
+    sys_ = uub_system(spec.model, drop_compensation=False)
+    coords = sys_.coords
+    assert coords.states == tuple(spec.model.closed_loop.states)
+    center = sp.Matrix([sp.Rational(v) for v in proof.evidence["center"]])
+    for cert, stage in zip(proof.certificates, proof.evidence["stages"]):
+        assert cert.decrease is Decrease.INVARIANT and cert.level == sp.Rational(stage["c2"])
+        P = sp.Matrix([[sp.Rational(v) for v in row] for row in stage["P"]])
+        for xi in ([sp.Rational(1, 7), -2, sp.Rational(3, 5), sp.Rational(1, 3)], [0, 0, 0, 0]):
+            X = coords.substitution(coords.states)  # X = X0 + M xi
+            at = {s: X[s].xreplace(dict(zip(coords.xi, xi))) for s in coords.states}
+            y = sp.Matrix(xi) - center
+            assert sp.simplify(cert.V.xreplace(at) - (y.T * P * y)[0]) == 0
+    assert len(proof.certificates) == len(proof.evidence["stages"])

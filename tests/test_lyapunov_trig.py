@@ -144,3 +144,28 @@ def test_work_budget_gives_inconclusive_not_pass():
     proof = prove_smooth_las(model, Region(ball=Fraction(1, 2)), max_operations=1_000)
     assert proof.holds is None
     assert "interval operations (max_operations)" in proof.reason
+
+
+def test_smooth_proof_hands_on_its_v_as_a_certificate():
+    # the pendulum-pd loop: V(X0 + e) = e'P e exactly (the evidence's P, about the shipped X0), the
+    # level is the evidence's, and the certificate's V is over the loop's own states
+    import sympy as sp
+
+    from nlverify.certify.conditions import Region
+    from nlverify.pipeline import load_spec
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions import prove_smooth_las
+
+    model = load_spec(ROOT / "specs" / "pendulum-pd.toml").model
+    proof = prove_smooth_las(model, Region(ball=Fraction(1, 2)))
+    assert proof.holds is True, proof.reason
+    (cert,) = proof.certificates
+    loop = model.closed_loop
+    states = tuple(loop.states) if loop is not None else tuple(model.plant.states)
+    assert cert.states == states and cert.decrease is Decrease.SUBLEVEL
+    assert cert.level == sp.Rational(proof.evidence["level"])
+    P = sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]])
+    X0 = [sp.nsimplify(model.numeric(v)) for v in (loop.equilibrium if loop is not None else model.plant.equilibrium)]
+    for e in ([sp.Rational(1, 3), sp.Rational(-2, 7)], [0, 0]):
+        at = {s: x0 + ei for s, x0, ei in zip(states, X0, e)}
+        assert sp.expand(cert.V.xreplace(at) - (sp.Matrix(e).T * P * sp.Matrix(e))[0]) == 0

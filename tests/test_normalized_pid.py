@@ -70,3 +70,24 @@ def test_gas_is_not_claimed_above_eps_star(tmp_path):
             .replace("eps = 1", "eps = 4"))
     _, f = _claim(None, "regional", text, tmp_path)
     assert f.holds is None and "not proven" in f.summary
+
+
+def test_regional_certificate_is_the_proven_v_over_the_loop_states():
+    # the typed certificate: V(X0 + e) = e'P e exactly, with the evidence's P and level
+    from nlverify.budget import Budget
+    from nlverify.interval.boxes import Region
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions import prove_normalized_pid
+
+    model = load_spec(SPEC).model
+    proof = prove_normalized_pid(model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
+    assert proof.holds is True
+    (cert,) = proof.certificates
+    loop = model.closed_loop
+    assert cert.decrease is Decrease.SUBLEVEL and cert.level == proof.level == sp.Rational(proof.evidence["level"])
+    assert cert.states == tuple(loop.states)
+    P = sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]])
+    X0 = [model.numeric(x) for x in loop.equilibrium]
+    for e in ([sp.Rational(1, 20), -1, sp.Rational(2, 3)], [0, 0, 0]):
+        at = {s: x0 + ei for s, x0, ei in zip(loop.states, X0, e)}
+        assert sp.simplify(cert.V.xreplace(at) - (sp.Matrix(e).T * P * sp.Matrix(e))[0]) == 0

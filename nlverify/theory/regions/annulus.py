@@ -22,7 +22,7 @@ from nlverify.interval.boxes import box_ball_map
 from nlverify.interval.cover import Settle, cover
 from nlverify.interval.matrix import interval_positive_definite
 from nlverify.interval.outward import round_down, round_up
-from nlverify.proof import Step
+from nlverify.proof import Certificate, Decrease, Step
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.regions.coordinates import jacobian_at_zero
 from nlverify.theory.regions.float_screen import FloatScreen
@@ -259,4 +259,8 @@ def prove_uub_annulus(sys_: UUBSystem, initial_radius: float, budget: Budget, ea
     evidence.update({"c1": str(c1), "c2": str(c2), "eta": eta, "initial_radius": float(r0),
                      "t1_bound": float(c2 - c1) / decay, "decay_rate": decay,
                      "annulus": f"{{{c1} <= V <= {c2}}}"})
-    return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), decay, ann.boxes, evidence)
+    # the spec's loop is one of the analysed family (its inputs, friction only, are within Delta),
+    # so {V <= c2} is invariant for it too
+    cert = Certificate(sys_.coords.in_states(Q.V), sys_.coords.states, Decrease.INVARIANT, c2,
+                       f"UUB by the annulus box cover: V' < 0 on {{{c1} <= V <= {c2}}} for every bounded input")
+    return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), decay, ann.boxes, evidence, (cert,))

@@ -34,10 +34,19 @@ class Coordinates:
     X0: tuple[sp.Expr, ...]
     M: sp.ImmutableMatrix
     meaning: str
+    #: the loop's own states X, in the order of X0 (what a certificate's V is written in)
+    states: tuple[sp.Symbol, ...] = ()
 
     def substitution(self, states) -> dict:
         shift = sp.Matrix(self.M) * sp.Matrix(self.xi)
         return {s: x0 + d for s, x0, d in zip(states, self.X0, shift)}
+
+    def in_states(self, expr: sp.Expr) -> sp.Expr:
+        """``expr`` over ξ written over the loop's states X, exactly: ξ = M⁻¹(X − X0)."""
+        if len(self.states) != len(self.xi):
+            raise ValueError(f"the coordinates know {len(self.states)} loop states; expected {len(self.xi)}")
+        xi = sp.Matrix(self.M).inv() * (sp.Matrix(self.states) - sp.Matrix(self.X0))
+        return sp.expand(expr.xreplace(dict(zip(self.xi, xi))))
 
 
 def numeric_matrix(model: Model, M) -> sp.Matrix:
@@ -81,7 +90,7 @@ def article_coordinates(model: Model) -> Coordinates:
     if not all(e.is_Rational for e in M):
         raise Refused("the gains are not exact rationals after substituting parameters")
     xi = tuple(sp.Symbol(f"xi_{nm}", real=True) for nm in names)
-    return Coordinates(xi, tuple(names), X0, sp.ImmutableMatrix(M), meaning)
+    return Coordinates(xi, tuple(names), X0, sp.ImmutableMatrix(M), meaning, tuple(loop.states))
 
 
 def transformed_field(model: Model, coords: Coordinates, field_: sp.Matrix | None = None) -> sp.Matrix:

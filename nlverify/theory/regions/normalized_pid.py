@@ -34,7 +34,7 @@ from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
 from nlverify.model.el_control import build_controller
 from nlverify.symbols.printer import format_expr
-from nlverify.proof import Step
+from nlverify.proof import Certificate, Decrease, Step
 from nlverify.theory.regions.coordinates import jacobian_at_zero
 from nlverify.theory.regions.quadratic_v import level_inside, quadratic_v
 from nlverify.theory.regions.refused import Refused
@@ -125,4 +125,9 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
         return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)
     radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
     evidence["ball_inside"] = f"{{V <= {c}}} contains the ball |e| <= {radius:.6g} (P <= {Q.mu_max} I)"
-    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence)
+    # V over the loop's own states: e = X - X0
+    V = sp.expand(Q.V.xreplace({ei: s - num(x0) for s, x0, ei in zip(states, loop.equilibrium, e)}))
+    cert = Certificate(V, tuple(states), Decrease.SUBLEVEL, c,
+                       "quadratic V of the linearization; -V' >= g > 0 (the normalization's remainder bounded) "
+                       "by the interval box cover")
+    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence, (cert,))

@@ -21,7 +21,7 @@ from nlverify.interval.boxes import Region
 from nlverify.interval.outward import round_up
 from nlverify.interval.prover import SublevelProver
 from nlverify.model.system import Model
-from nlverify.proof import Step
+from nlverify.proof import Certificate, Decrease, Step
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.regions.coordinates import article_coordinates, jacobian_at_zero, transformed_field
 from nlverify.theory.regions.float_screen import FloatScreen
@@ -46,6 +46,12 @@ def _hull_text(c: sp.Rational, P: sp.Matrix, names) -> str:
     Pinv = sp.Matrix(P).inv()
     return ", ".join(f"|{nm}| <= {round_up(float(arb(as_fmpq(c * Pinv[i, i])).sqrt().upper())):.4g}"
                      for i, nm in enumerate(names))
+
+
+def _certificate(coords, V: sp.Expr, c: sp.Rational, how: str) -> Certificate:
+    """The proven V (over ξ) as a certificate over the loop's own states: V' < 0 on {V <= c} minus 0."""
+    return Certificate(coords.in_states(V), coords.states, Decrease.SUBLEVEL, c,
+                       f"quadratic V of the linearization in the article's coordinates; {how}")
 
 
 def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProof:
@@ -105,7 +111,8 @@ def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProo
                             "sublevel_hull": _hull_text(c, Q.P, names), "attempts": len(attempts),
                             "boxes": 0,
                             "ball_inside": f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"}
-                return RegionalProof(True, tuple(steps), c, 0, evidence)
+                cert = _certificate(coords, Q.V, c, "-V' > 0 by the quadratic-part bound")
+                return RegionalProof(True, tuple(steps), c, 0, evidence, (cert,))
         tried = {"quadratic_part": attempts or ["no weights with an estimated margin"]}
     except Refused as exc:
         tried = {"quadratic_part": [str(exc)]}
@@ -151,4 +158,5 @@ def prove_regional(model: Model, region: Region, budget: Budget) -> RegionalProo
         return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)
     radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
     evidence["ball_inside"] = f"{{V <= {c}}} contains the ball |x| <= {radius:.6g} (P <= {Q.mu_max} I)"
-    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence)
+    cert = _certificate(coords, Q.V, c, "-V' > 0 by the interval box cover")
+    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence, (cert,))

@@ -1,4 +1,9 @@
-"""What the regional and UUB proofs return (the smooth-LAS proof has its own ``SmoothProof``)."""
+"""What the regional and UUB proofs return (the smooth-LAS proof has its own ``SmoothProof``).
+
+``certificates`` holds the proven Lyapunov functions as typed ``proof.Certificate``s, V written over
+the closed loop's own states (not the article's ξ), for the stages after the proof (the simulation
+cross-check): {V <= level} decreasing for LAS, {V <= c2} invariant for UUB.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from nlverify.proof import Step
+from nlverify.proof import Certificate, Step
 
 __all__ = ["RegionalProof", "UUBProof"]
 
@@ -18,6 +23,7 @@ class RegionalProof:
     level: sp.Rational | None = None
     boxes: int = 0
     evidence: dict = field(default_factory=dict)
+    certificates: tuple[Certificate, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -31,3 +37,4 @@ class UUBProof:
     decay: float | None = None
     boxes: int = 0
     evidence: dict = field(default_factory=dict)
+    certificates: tuple[Certificate, ...] = ()

@@ -38,6 +38,7 @@ from nlverify.budget import Budget
 from nlverify.exact.ldl import positive_definite
 from nlverify.exact.rounding import as_sympy as rational, nearest
 from nlverify.model.system import Model
+from nlverify.proof import Certificate, Decrease
 from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr
 from nlverify.interval.balls import Unsupported, ball_matrix
@@ -59,6 +60,8 @@ class SmoothProof:
     summary: str
     evidence: dict
     reason: str = ""
+    #: the proven V over the loop's states with its level (V' < 0 on {V <= level} minus 0)
+    certificates: tuple[Certificate, ...] = ()
 
 
 def _loop(model: Model):
@@ -147,9 +150,10 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
     return out
 
 
-def _v_text(states, shift, P) -> str:
+def _v_of_states(states, shift, P) -> sp.Expr:
+    """V = eᵀPe with e = X − X0, over the loop's states (unexpanded when X0 ≠ 0: shorter to print)."""
     e = sp.Matrix([s - x0 for s, x0 in zip(states, shift)])
-    return format_expr(sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0])
+    return sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0]
 
 
 #: Default work budget of one smooth-LAS proof: boxes examined, and arb operations executed by the
@@ -174,7 +178,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev,
                            f"interval evaluation: {exc}")
     n = len(states)
-    ev.update({"V": _v_text(states, shift, P),
+    ev.update({"V": format_expr(_v_of_states(states, shift, P)),
                "P": [[str(P[i, j]) for j in range(n)] for i in range(n)],
                "A": [[format_expr(A[i, j]) for j in range(n)] for i in range(n)],
                "P_positive_definite": pd_why})
@@ -241,4 +245,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
             if region.ball is not None else f"the box is inside the proven region of attraction {{V <= {c}}}"
             if region.box is not None else f"{{V <= {c}}} is in the region of attraction "
                                            f"(it holds the ball of radius {math.sqrt(float(c / mu_max)) * (1 - 1e-9):.4g})")
-    return SmoothProof(True, f"locally asymptotically stable: quadratic V, interval arithmetic proof; {what}", ev)
+    cert = Certificate(sp.expand(_v_of_states(states, shift, P)), tuple(states), Decrease.SUBLEVEL, c,
+                       "quadratic V from A'P + PA = -I; -V' > 0 by the interval box cover")
+    return SmoothProof(True, f"locally asymptotically stable: quadratic V, interval arithmetic proof; {what}", ev,
+                       certificates=(cert,))

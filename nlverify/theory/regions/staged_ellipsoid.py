@@ -16,7 +16,7 @@ from flint import arb
 from nlverify.exact.rounding import as_fmpq
 from nlverify.interval.balls import Unsupported
 from nlverify.interval.outward import round_down, round_up
-from nlverify.proof import Step
+from nlverify.proof import Certificate, Decrease, Step
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.regions.ellipsoid import EllipsoidUUB
 from nlverify.theory.regions.quadratic_v import (QuadraticV, float_lyapunov, quadratic_v, rational_quadratic_v,
@@ -58,6 +58,21 @@ def _proposal_text(proposal: np.ndarray) -> str:
     if proposal.ndim == 2:
         return "P from the invariant-ellipsoid Gramian of the linear part at x*"
     return f"P from A'P + PA = -W at x*, W = diag{weights_text(proposal)}"
+
+
+def _certificates(sys_: UUBSystem, y: sp.Matrix, stages) -> tuple[Certificate, ...]:
+    """Each stage's V = (x − x*)'P(x − x*) over the loop's own states, with {V <= c2} invariant.
+
+    Only when the spec's own loop is one of the analysed family: with u* dropped (δ0 = −B u* ≠ 0)
+    the proof is about the law without u*, whose inputs δ − δ0 are bounded around −B u*; the
+    spec's loop (δ = 0) is not among them, so nothing is handed on."""
+    if sys_.delta0 is not None and any(e != 0 for e in sys_.delta0):
+        return ()
+    return tuple(Certificate(sys_.coords.in_states((y.T * sp.Matrix(Q.P) * y)[0]), sys_.coords.states,
+                             Decrease.INVARIANT, bd.c2_exact,
+                             f"UUB, stage {k + 1} of {len(stages)}: ellipsoid about the rest point x*, matrix bounds; "
+                             f"V' < 0 on {{{bd.c1_exact} <= V <= {bd.c2_exact}}} for every bounded input")
+                 for k, (_, Q, bd) in enumerate(stages))
 
 
 def prove_uub_ellipsoid(sys_: UUBSystem, r0: float) -> UUBProof:
@@ -174,4 +189,5 @@ def prove_uub_ellipsoid(sys_: UUBSystem, r0: float) -> UUBProof:
                 "ultimate_box": box, "stages": evidence_stages,
                 "eta_groups": {k: round(v, 6) for k, v in _group_bounds(c1, Q.P, center, names).items()},
                 "annulus": f"{{{c1} <= V <= {c2}}}", "boxes": 0}
-    return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), bd.kappa_eff, 0, evidence)
+    return UUBProof(True, tuple(steps), c1, c2, eta, float(r0), bd.kappa_eff, 0, evidence,
+                    _certificates(sys_, y, stages))
