@@ -23,7 +23,7 @@ from nlverify.interval.prover import SublevelProver
 from nlverify.model.system import Model
 from nlverify.proof import Certificate, Decrease, Step
 from nlverify.symbols.printer import format_expr
-from nlverify.theory.regions.coordinates import article_coordinates, jacobian_at_zero, transformed_field
+from nlverify.theory.regions.coordinates import Coordinates, article_coordinates, jacobian_at_zero, transformed_field
 from nlverify.theory.regions.float_screen import FloatScreen
 from nlverify.theory.regions.quadratic_part import QP_MARGINS, FieldHessians, QuadraticPart, quadratic_part_weights
 from nlverify.theory.regions.quadratic_v import hurwitz_or_refuse, level_inside, quadratic_v, weights_text
@@ -48,7 +48,7 @@ def _hull_text(c: sp.Rational, P: sp.Matrix, names) -> str:
                      for i, nm in enumerate(names))
 
 
-def _certificate(coords, V: sp.Expr, c: sp.Rational, how: str) -> Certificate:
+def _certificate(coords: Coordinates, V: sp.Expr, c: sp.Rational, how: str) -> Certificate:
     """The proven V (over ξ) as a certificate over the loop's own states: V' < 0 on {V <= c} minus 0."""
     return Certificate(coords.in_states(V), coords.states, Decrease.SUBLEVEL, c,
                        f"quadratic V of the linearization in the article's coordinates; {how}")

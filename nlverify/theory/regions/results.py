@@ -18,6 +18,9 @@ __all__ = ["RegionalProof", "UUBProof"]
 
 @dataclass(frozen=True)
 class RegionalProof:
+    """LAS on a region: holds (None: not proven), the steps, the proven level c of {V <= c}, boxes
+    examined, spec-syntax evidence, and the certificate."""
+
     holds: bool | None
     steps: tuple[Step, ...]
     level: sp.Rational | None = None
@@ -28,6 +31,9 @@ class RegionalProof:
 
 @dataclass(frozen=True)
 class UUBProof:
+    """UUB: holds (None: not proven), the steps, the ultimate level c1 and the invariant c2, the
+    bound eta, the initial radius, the proven decay rate, boxes examined, evidence, certificates."""
+
     holds: bool | None
     steps: tuple[Step, ...]
     c1: sp.Rational | None = None
