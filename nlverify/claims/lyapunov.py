@@ -185,14 +185,14 @@ def _finding(outcome: Outcome, note: str | None = None) -> Finding:
 
 
 def _check_smooth(model: Model, options: LyapunovOptions) -> Finding:
-    from nlverify.theory.regions.smooth_las import prove_smooth_las
+    from nlverify.theory.regions import prove_smooth_las
 
     proof = prove_smooth_las(model, options.region)
     ev = dict(proof.evidence)
     if options.certificate is not None:
         ev["certificate"] = "not used: interval-arithmetic proofs of non-polynomial loops are not stored"
     return Finding(proof.holds, proof.summary, ev, proof.reason,
-                   certificates=tuple(getattr(proof, "certificates", ())))
+                   certificates=proof.certificates)
 
 
 @dataclass(frozen=True)

@@ -174,12 +174,6 @@ def lyapunov_matrix(A: sp.MatrixBase, Q: sp.MatrixBase | None = None) -> sp.Immu
     return sp.ImmutableMatrix(P.xreplace(sub))
 
 
-def _positive_definite(P: sp.MatrixBase) -> tuple[bool, str]:
-    # transitional: theory/regions still imports this name until its split lands (then it goes)
-    decision = positive_definite(P)
-    return decision.holds is True, decision.reason
-
-
 def brunovsky_closed_loop(degrees: Sequence[int], K: sp.MatrixBase) -> sp.Matrix:
     """A_c - B_c K for the Brunovsky form (17) with chains of lengths ``degrees`` (one per input).
 

@@ -13,7 +13,7 @@ the integrator rows of Pe: −V' = −2eᵀP F_s − 2wᵀR ≥ −2eᵀP F_s �
     −V' ≥ g(e) := −2eᵀP F_s(e) − k (κ ‖ỹ‖² + ‖w‖² ‖ỹ‖² / κ).
 
 g is smooth, g(0) = 0, ∇g(0) = 0, and its Hessian at 0 is −(AᵀP + PA) − 2kκ Πᵀ BBᵀ Π (Π picks q̃),
-positive definite for κ small. So the interval prover of ``theory.regions.smooth_las`` (Hessian > 0 near 0,
+positive definite for κ small. So the interval prover of ``interval.prover`` (Hessian > 0 near 0,
 lower bounds elsewhere) applies to g: g > 0 on {V ≤ c} \\ {0} gives −V' > 0 there, and {V ≤ c}
 (compact, invariant) is in the region of attraction. A float only proposes P and κ.
 """
@@ -21,42 +21,32 @@ lower bounds elsewhere) applies to g: g > 0 on {V ≤ c} \\ {0} gives −V' > 0 
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
 from nlverify.budget import Budget
+from nlverify.exact.eigen import norm_bound
+from nlverify.exact.rounding import as_sympy as rational, nearest
 from nlverify.interval.boxes import Region
+from nlverify.interval.prover import SublevelProver
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.system import Model
 from nlverify.model.el_control import build_controller
 from nlverify.symbols.printer import format_expr
-from nlverify.theory.energy.templates import Step
-from nlverify.theory.regions.energy_regions import (RegionalProof, Refused, jacobian_at_zero, level_inside, quadratic_v,
-                                            size_guard, whiten)
+from nlverify.proof import Certificate, Decrease, Step
+from nlverify.theory.regions.coordinates import jacobian_at_zero
+from nlverify.theory.regions.quadratic_v import level_inside, quadratic_v
+from nlverify.theory.regions.refused import Refused
+from nlverify.theory.regions.results import RegionalProof
+from nlverify.theory.regions.whitening import size_guard, whiten
 
 __all__ = ["prove_normalized_pid"]
-
-
-def _norm_bound(M: sp.Matrix) -> sp.Rational:
-    """A rational k ≥ ‖M‖₂, proven: k² I − MᵀM ⪰ 0 by exact LDLᵀ (floats only propose k)."""
-    from nlverify.theory.gains.conditions import exact_positive_definite
-
-    G = M.T * M
-    guess = float(np.linalg.norm(np.array(M.evalf(30), dtype=float), 2))
-    for slack in (1e-9, 1e-6, 1e-3, 1e-1):
-        k = sp.Rational(Fraction(guess * (1 + slack) + 1e-12).limit_denominator(10**9))
-        if exact_positive_definite(k**2 * sp.eye(G.rows) - G):
-            return k
-    raise Refused("could not bound the norm of eps*Ki exactly")
 
 
 def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> RegionalProof:
     """LAS on ``region`` through the smooth lower bound g of −V' (see above), within ``budget``
     (shared by the κ values tried)."""
-    from nlverify.theory.regions.smooth_las import _Prover
-
     steps: list[Step] = []
     control, plant = model.controller.structure, model.plant
     el = plant.structure
@@ -86,7 +76,10 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
     try:
         A = jacobian_at_zero(Fs, e)
         Q = quadratic_v(A, e)
-        k = _norm_bound(sp.Matrix(num(control.gains["eps"][0, 0] * control.gains["ki"])))
+        # k >= |eps Ki| (spectral norm), proven by k^2 I - (eps Ki)'(eps Ki) >= 0 (exact LDL')
+        k = norm_bound(sp.Matrix(num(control.gains["eps"][0, 0] * control.gains["ki"])))
+        if k is None:
+            raise Refused("could not bound the norm of eps*Ki exactly")
     except Refused as exc:
         steps.append(Step("quadratic V of the linearization", None, str(exc)))
         return RegionalProof(None, tuple(steps))
@@ -109,9 +102,9 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
         guess = max(float(np.linalg.norm(PvT, 2)) * math.sqrt(float(c)), 1e-12)
         tried = []
         for factor in (1, 0.25, 0.0625, 4):
-            kappa = sp.Rational(Fraction(guess * factor).limit_denominator(10**9)) or sp.Rational(1, 10**9)
+            kappa = rational(nearest(guess * factor)) or sp.Rational(1, 10**9)
             g = -2 * (u.T * wh.P * wh.F0)[0] - k * (kappa * y2 + w2 * y2 / kappa)
-            prover = _Prover(wh.u, wh.P, wh.V, g, budget)
+            prover = SublevelProver(wh.u, wh.P, wh.V, g, budget)
             ok, why = prover.prove(c)
             tried.append(f"kappa = {float(kappa):.3g}: {why}")
             if ok or prover.exhausted:
@@ -132,4 +125,9 @@ def prove_normalized_pid(model: Model, region: Region, budget: Budget) -> Region
         return RegionalProof(None, tuple(steps), None, prover.boxes, evidence)
     radius = math.sqrt(float(c / Q.mu_max)) * (1 - 1e-9)
     evidence["ball_inside"] = f"{{V <= {c}}} contains the ball |e| <= {radius:.6g} (P <= {Q.mu_max} I)"
-    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence)
+    # V over the loop's own states: e = X - X0
+    V = sp.expand(Q.V.xreplace({ei: s - num(x0) for s, x0, ei in zip(states, loop.equilibrium, e)}))
+    cert = Certificate(V, tuple(states), Decrease.SUBLEVEL, c,
+                       "quadratic V of the linearization; -V' >= g > 0 (the normalization's remainder bounded) "
+                       "by the interval box cover")
+    return RegionalProof(True, tuple(steps), c, prover.boxes, evidence, (cert,))

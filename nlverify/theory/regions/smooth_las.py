@@ -12,13 +12,13 @@ when ``certify.loop`` refuses the loop as not polynomial/rational (issue 3, sect
    (exact; V is convex). For ``{ estimate = true }``: bisection on c.
 3. V' = 2 e'P F(X0 + e) < 0 on {V <= c} \\ {0}: the box hull |e_i| <= sqrt(c (P^-1)_ii) of the
    ellipsoid is covered by boxes. On a neighbourhood box N of 0 the interval Hessian of -V' is
-   proven > 0 (preconditioned Weyl bound, ``theory.euler_lagrange.bounds.matrix_min_eig_lower``); with -V'(0) = 0
+   proven > 0 (preconditioned Weyl bound, ``interval.matrix.matrix_min_eig_lower``); with -V'(0) = 0
    and grad = 0 (both from F(X0) = 0) this gives -V' > 0 on N \\ {0} by Taylor's formula along
    segments (N convex). Every other box either misses {V <= c} or has a lower bound of -V' > 0;
    lower bounds are the best of the natural interval extension, the mean-value form and the
-   second-order Taylor form about the box centre (``_Bounder``). With V > 0 and {V <= c} compact,
-   {V <= c} is invariant and in the region of attraction. Nothing is sampled; a float only
-   proposes mu, A~ and the preconditioner.
+   second-order Taylor form about the box centre (the cover is ``interval.prover.SublevelProver``).
+   With V > 0 and {V <= c} compact, {V <= c} is invariant and in the region of attraction.
+   Nothing is sampled; a float only proposes mu, A~ and the preconditioner.
 
 -V' is compiled once, with its gradient and Hessian, into straight-line ball programs
 (``interval.balls.TaylorArbEvaluator``: exact forward-mode rules, no symbolic differentiation).
@@ -31,23 +31,23 @@ import math
 from dataclasses import dataclass
 from fractions import Fraction
 
-import numpy as np
 import sympy as sp
-from flint import arb, arb_mat, ctx, fmpq
+from flint import ctx
 
 from nlverify.budget import Budget
-from nlverify.exact.ldl import ldl_factors
-from nlverify.interval.boxes import Region as Box
-from nlverify.interval.cover import Settle, cover
+from nlverify.exact.ldl import positive_definite
+from nlverify.exact.rounding import as_sympy as rational, nearest
 from nlverify.model.system import Model
+from nlverify.proof import Certificate, Decrease
 from nlverify.symbols.names import as_sympy
 from nlverify.symbols.printer import format_expr
-from nlverify.interval.balls import ArbEvaluator, TaylorArbEvaluator, Unsupported, ball_matrix, int_power
-from nlverify.interval.outward import round_up
-from nlverify.interval.matrix import matrix_min_eig_lower
+from nlverify.interval.balls import Unsupported, ball_matrix
+from nlverify.interval.prover import SublevelProver
 from nlverify.exact.decide import decide_zero
 from nlverify.interval.hurwitz import routh_hurwitz
-from nlverify.theory.feedback_linearization.linearized_certificate import _positive_definite, lyapunov_matrix
+from nlverify.theory.feedback_linearization.linearized_certificate import lyapunov_matrix
+from nlverify.theory.regions.quadratic_v import eigenvalue_bounds
+from nlverify.theory.regions.refused import Refused
 
 __all__ = ["SmoothProof", "prove_smooth_las"]
 
@@ -60,36 +60,8 @@ class SmoothProof:
     summary: str
     evidence: dict
     reason: str = ""
-
-
-class _Refused(Exception):
-    pass
-
-
-def _fq(x) -> fmpq:
-    x = sp.Rational(x)
-    return fmpq(int(x.p), int(x.q))
-
-
-def _psd_exact(M: sp.Matrix) -> bool:
-    factors, _ = ldl_factors([[_fq(M[i, j]) for j in range(M.cols)] for i in range(M.rows)])
-    return factors is not None
-
-
-def _rational_bound(P: sp.Matrix, upper: bool) -> sp.Rational:
-    """A rational mu >= lambda_max(P) (upper) or 0 < mu <= lambda_min(P), proven by exact LDL' of
-    +-(mu I - P); the float eigenvalue only proposes mu."""
-    ev = np.linalg.eigvalsh(np.array(P.evalf(30), dtype=float))
-    lam = ev.max() if upper else ev.min()
-    n = P.rows
-    for slack in (1e-9, 1e-6, 1e-3, 1e-1):
-        guess = lam * (1 + slack) if upper else lam * (1 - slack)
-        mu = sp.Rational(Fraction(guess).limit_denominator(10**9))
-        if upper and _psd_exact(mu * sp.eye(n) - P):
-            return mu
-        if not upper and mu > 0 and _psd_exact(P - mu * sp.eye(n)):
-            return mu
-    raise _Refused(f"could not prove a rational bound on the {'largest' if upper else 'smallest'} eigenvalue of P")
+    #: the proven V over the loop's states with its level (V' < 0 on {V <= level} minus 0)
+    certificates: tuple[Certificate, ...] = ()
 
 
 def _loop(model: Model):
@@ -99,12 +71,12 @@ def _loop(model: Model):
     elif model.plant.m == 0:
         states, field, point = model.plant.states, model.plant.f, model.plant.equilibrium
     else:
-        raise _Refused("the spec has no controller, so there is no closed loop to certify")
+        raise Refused("the spec has no controller, so there is no closed loop to certify")
     shift = []
     for s, v in zip(states, point):
         value = sp.nsimplify(model.numeric(as_sympy(v)))
         if not value.is_Rational:
-            raise _Refused(f"the equilibrium value {s.name} = {value} is not rational")
+            raise Refused(f"the equilibrium value {s.name} = {value} is not rational")
         shift.append(value)
     at = {s: s + x0 for s, x0 in zip(states, shift)}
     exprs = []
@@ -114,7 +86,7 @@ def _loop(model: Model):
             e = sp.nsimplify(e, rational=True)
         e = e.xreplace(at)
         if not e.free_symbols <= set(states):
-            raise _Refused(f"d{s.name}/dt has symbols other than the states after substituting parameters")
+            raise Refused(f"d{s.name}/dt has symbols other than the states after substituting parameters")
         exprs.append(e)
     return tuple(states), tuple(shift), sp.Matrix(exprs)
 
@@ -124,7 +96,7 @@ def _setup(model: Model):
     zero = {s: 0 for s in states}
     for s, fi in zip(states, F):
         if decide_zero(fi.xreplace(zero)) is not True:  # decide_zero simplifies when it must
-            raise _Refused(f"d{s.name}/dt is not proven zero at the equilibrium; X0 is not an equilibrium")
+            raise Refused(f"d{s.name}/dt is not proven zero at the equilibrium; X0 is not an equilibrium")
     # no simplify: entries that are not already rational numbers after substitution (cos(157/200)
     # in a robot arm's inertia) go the rational-approximation way, which is sound for rational
     # entries too; simplifying a robot arm's Jacobian costs seconds
@@ -132,15 +104,16 @@ def _setup(model: Model):
     A_used = A if all(a.is_Rational for a in A) else _rational_near(A)
     hurwitz, why = routh_hurwitz(A_used)
     if hurwitz is not True:
-        raise _Refused(f"the linearization A is not proven Hurwitz ({why}); a quadratic V from "
+        raise Refused(f"the linearization A is not proven Hurwitz ({why}); a quadratic V from "
                        "A'P + PA = -I cannot certify local asymptotic stability")
     P = lyapunov_matrix(A_used)
     if P is None:
-        raise _Refused("A'P + PA = -I has no unique exact solution")
+        raise Refused("A'P + PA = -I has no unique exact solution")
     P = sp.Matrix(P)
-    pd, pd_why = _positive_definite(P)
-    if not pd:
-        raise _Refused(pd_why)
+    pd = positive_definite(P)
+    if not pd.holds:
+        raise Refused(f"P is not proven positive definite: {pd.reason}")
+    pd_why = f"P is positive definite: {pd.reason}"
     e = sp.Matrix(states)
     V = sp.expand((e.T * P * e)[0])
     # not expanded: the product form is several times shorter (a Pelican arm: 271 against 542
@@ -161,7 +134,7 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
     try:
         balls = ball_matrix(A)
     except (Unsupported, KeyError) as exc:
-        raise _Refused(f"the Jacobian at the equilibrium cannot be evaluated in ball arithmetic ({exc})")
+        raise Refused(f"the Jacobian at the equilibrium cannot be evaluated in ball arithmetic ({exc})")
     finally:
         ctx.prec = old
     out = sp.zeros(A.rows, A.cols)
@@ -169,170 +142,18 @@ def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
         for j in range(A.cols):
             b = balls[i][j]
             if not b.is_finite() or b.rad() > 10.0 ** (-digits - 4):
-                raise _Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} could not be evaluated to "
+                raise Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} could not be evaluated to "
                                f"1e-{digits + 4} at the equilibrium (not finite, or too ill-conditioned)")
-            out[i, j] = sp.Rational(Fraction(b.mid().str(digits + 8, radius=False)).limit_denominator(10 ** digits))
+            # the ball's midpoint to digits + 8 decimals (more than a float holds), then the nearest
+            # rational with a denominator up to 10^digits
+            out[i, j] = rational(nearest(Fraction(b.mid().str(digits + 8, radius=False)), 10 ** digits))
     return out
 
 
-def _box_balls(box) -> list[arb]:
-    # the ball is the hull of the two exact float ends: no rounding of a midpoint can leave a
-    # sliver of the box uncovered
-    return [arb(lo).union(arb(hi)) for lo, hi in box]
-
-
-class _Bounder:
-    """A sound lower bound of a function f over a box: the best of its natural interval extension,
-    the mean-value form f(c) + grad f(box) . d and (``second_order``) the Taylor form
-    f(c) + grad f(c) . d + d' Hess f(box) d / 2, with c the box centre and d in box - c.
-
-    Near the equilibrium the natural extension of -V' loses O(width) to the dependency problem
-    (P's large entries cancel in -2 e'P F(e) ~ |e|^2), the Taylor form only O(width^2 |Hess|).
-    """
-
-    def __init__(self, expr: sp.Expr, states, second_order: bool = False) -> None:
-        self.order = 2 if second_order else 1
-        self.box_eval = TaylorArbEvaluator(expr, states, order=self.order)
-        self.point_eval = TaylorArbEvaluator(expr, states, order=1) if second_order else None
-        self.value = ArbEvaluator(expr, states, cse=True)
-        self.k = len(states)
-
-    def lower_exceeds(self, box, level: arb) -> bool:
-        balls = _box_balls(box)
-        natural, grad, hess = self.box_eval.at(balls)
-        if natural > level:
-            return True
-        c = [arb((lo + hi) / 2) for lo, hi in box]  # a float inside the box: the mean-value theorem needs that
-        d = [b - x for b, x in zip(balls, c)]
-        if hess is None:
-            out = self.value.at(c)
-            for g, di in zip(grad, d):
-                out += g * di
-            return out > level
-        fc, gc, _ = self.point_eval.at(c)
-        mean = fc
-        taylor = fc
-        for i in range(self.k):
-            mean += grad[i] * d[i]
-            taylor += gc[i] * d[i] + hess[i][i] * int_power(d[i], 2) / 2
-            for j in range(i + 1, self.k):
-                taylor += hess[i][j] * (d[i] * d[j])  # the two symmetric halves of d'Hd / 2
-        return mean > level or taylor > level
-
-
-def _preconditioner_at_zero(H: TaylorArbEvaluator, k: int) -> arb_mat | None:
-    """S = L^-T for L L' = Hess(0) in floats: any invertible S keeps S'HS > 0 equivalent to H > 0,
-    and this one makes S'H(0)S close to I, so Weyl's bound loses little."""
-    _, _, H0 = H.at([arb(0)] * k)
-    M = np.array([[float(x.mid()) for x in row] for row in H0])
-    try:
-        Lc = np.linalg.cholesky((M + M.T) / 2)
-    except np.linalg.LinAlgError:
-        return None
-    Sf = np.linalg.inv(Lc).T
-    return arb_mat([[arb(float(x)) for x in row] for row in Sf])
-
-
-class _Prover:
-    """-V' > 0 on {V <= c} \\ {0}, for one c at a time (boxes counted over all calls)."""
-
-    def __init__(self, states, P: sp.Matrix, V, minus_vdot, budget: Budget):
-        # the budget counts interval operations as well as boxes: a box of a robot arm's large -V'
-        # costs a hundred times a pendulum's, and a count (unlike a clock) gives every machine the
-        # same answer
-        self.states, self.k, self.budget = states, len(states), budget
-        self.Pinv = P.inv()
-        # compiled once: V and -V' with their gradients (centred forms), -V' with its Hessian
-        self.V_b = _Bounder(V, states)
-        self.f_b = _Bounder(minus_vdot, states, second_order=True)
-        self.H_ev = TaylorArbEvaluator(minus_vdot, states, order=2)
-        self.S = _preconditioner_at_zero(self.H_ev, self.k)
-        # -V' = -2 e'P F(e) with F(0) = 0 proven exactly in _setup, so -V'(0) = 0 and
-        # grad(-V')(0) = -2 P F(0) - 2 dF(0)' P 0 = 0: no symbolic differentiation needed
-        self.grad_zero = True
-        self.boxes = 0
-        self.convex: list[Box] = []  # boxes about 0 with Hess(-V') > 0 proven, for every later level
-
-    def _hess_pd(self, box) -> bool:
-        _, _, H = self.H_ev.at(_box_balls(box))
-        M = arb_mat(H)
-        if self.S is not None:
-            M = self.S.transpose() * M * self.S
-        return matrix_min_eig_lower([[M[i, j] for j in range(self.k)] for i in range(self.k)]) > 0
-
-    def hull(self, c: sp.Rational) -> tuple[float, ...]:
-        """Half-widths (rounded up) of the box hull of {e'Pe <= c}: max e_i = sqrt(c (P^-1)_ii)."""
-        return tuple(round_up(float((arb(_fq(c * self.Pinv[i, i]).p) / arb(_fq(c * self.Pinv[i, i]).q)).sqrt().upper()))
-                     for i in range(self.k))
-
-    def convex_box(self, hull) -> Box | None:
-        """The largest scaled box s*hull on which Hess(-V') > 0 is proven."""
-        if not self.grad_zero:
-            return None
-        for s in (1.0, 0.5, 0.25, 0.125, 1 / 16, 1 / 32, 1 / 64, 1 / 256):
-            reg = Box("box", tuple(h * s for h in hull))
-            for done in self.convex:  # Hess(-V') > 0 on a box does not depend on the level c
-                if all(a <= b for a, b in zip(reg.size, done.size)):
-                    return done
-            tiny = 1e-3 * max(reg.size)
-            res = cover(reg.root(self.k), lambda b: Settle.DONE if self._hess_pd(b)
-                        else (Settle.STUCK if max(hi - lo for lo, hi in b) < tiny else Settle.SPLIT),
-                        self.budget, max_boxes=self.budget.max_boxes // 8)
-            self.boxes += res.boxes
-            if res.proven:
-                self.convex.append(reg)
-                return reg
-            if self.budget.exhausted():
-                return None
-        return None
-
-    @property
-    def exhausted(self) -> bool:
-        """The shared work budget is used up: later levels cannot be tried either."""
-        return self.budget.exhausted() is not None
-
-    def prove(self, c: sp.Rational) -> tuple[bool, str]:
-        hull = self.hull(c)
-        N = self.convex_box(hull)
-        if N is None and self.exhausted:
-            return False, self._budget()
-        if N is None:
-            return False, ("the Hessian of -V' could not be proven positive definite on any box about the "
-                           "equilibrium" if self.grad_zero else "-V'(0) = 0, grad -V'(0) = 0 not proven")
-        c_ball = arb(_fq(c).p) / arb(_fq(c).q)
-        zero_ball = arb(0)
-        tiny = 1e-4 * max(hull)
-
-        def classify(box):
-            if N.inside(box):
-                return Settle.DONE
-            # -V' first: on a robot arm it settles nearly every box, also outside {V <= c}
-            if self.f_b.lower_exceeds(box, zero_ball):
-                return Settle.DONE
-            if self.V_b.lower_exceeds(box, c_ball):
-                return Settle.DONE  # the box misses {V <= c}
-            return Settle.STUCK if max(hi - lo for lo, hi in box) < tiny else Settle.SPLIT
-
-        res = cover(tuple((-h, h) for h in hull), classify, self.budget)
-        count = res.boxes
-        self.boxes += count
-        if not res.proven and self.exhausted:
-            return False, self._budget()
-        if not res.proven:
-            return False, f"interval bounds could not show -V' > 0 on {{V <= {c}}} ({count} boxes)"
-        return True, (f"-V' > 0 on {{V <= {c}}} minus 0: interval Hessian of -V' > 0 on "
-                      f"{N.describe([s.name for s in self.states])} (with -V'(0) = 0, grad = 0 exact), and an "
-                      f"interval lower bound > 0 or V > c on every other box of the hull ({count} boxes)")
-
-
-    def _budget(self) -> str:
-        return (f"{self.budget.exhausted()} ({self.boxes} boxes); the loop's -V' is too costly to bound box by box "
-                "in this dimension, or the level is too close to the largest provable one")
-
-
-def _v_text(states, shift, P) -> str:
+def _v_of_states(states, shift, P) -> sp.Expr:
+    """V = eᵀPe with e = X − X0, over the loop's states (unexpanded when X0 ≠ 0: shorter to print)."""
     e = sp.Matrix([s - x0 for s, x0 in zip(states, shift)])
-    return format_expr(sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0])
+    return sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0]
 
 
 #: Default work budget of one smooth-LAS proof: boxes examined, and arb operations executed by the
@@ -350,14 +171,14 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
                            "a non-polynomial loop needs a region: { ball = r }, { box = ... } or { estimate = true }")
     try:
         states, shift, A, A_used, P, V, minus_vdot, pd_why = _setup(model)
-        prover = _Prover(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
-    except _Refused as exc:
+        prover = SublevelProver(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
+    except Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
     except Unsupported as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev,
                            f"interval evaluation: {exc}")
     n = len(states)
-    ev.update({"V": _v_text(states, shift, P),
+    ev.update({"V": format_expr(_v_of_states(states, shift, P)),
                "P": [[str(P[i, j]) for j in range(n)] for i in range(n)],
                "A": [[format_expr(A[i, j]) for j in range(n)] for i in range(n)],
                "P_positive_definite": pd_why})
@@ -368,9 +189,8 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
     if any(shift):
         ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, shift)) + ")"
     try:
-        mu_max = _rational_bound(P, upper=True)
-        mu_min = _rational_bound(P, upper=False)
-    except _Refused as exc:
+        mu_min, mu_max = eigenvalue_bounds(P)
+    except Refused as exc:
         return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
     if region.ball is not None:
         r = sp.Rational(region.ball.numerator, region.ball.denominator)
@@ -404,7 +224,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
                 c = c / 4
             else:
                 c = (lo + hi) / 2
-            c = sp.Rational(Fraction(float(c)).limit_denominator(10**6)) if c.q > 10**6 else c
+            c = rational(nearest(float(c), 10**6)) if c.q > 10**6 else c  # short levels, short LDL' pivots
             if lo is not None and hi is not None and hi - lo < lo / 50:
                 break
         if not ok:
@@ -425,4 +245,7 @@ def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
             if region.ball is not None else f"the box is inside the proven region of attraction {{V <= {c}}}"
             if region.box is not None else f"{{V <= {c}}} is in the region of attraction "
                                            f"(it holds the ball of radius {math.sqrt(float(c / mu_max)) * (1 - 1e-9):.4g})")
-    return SmoothProof(True, f"locally asymptotically stable: quadratic V, interval arithmetic proof; {what}", ev)
+    cert = Certificate(sp.expand(_v_of_states(states, shift, P)), tuple(states), Decrease.SUBLEVEL, c,
+                       "quadratic V from A'P + PA = -I; -V' > 0 by the interval box cover")
+    return SmoothProof(True, f"locally asymptotically stable: quadratic V, interval arithmetic proof; {what}", ev,
+                       certificates=(cert,))
