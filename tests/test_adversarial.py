@@ -304,15 +304,15 @@ def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
     import numpy as np
     import sympy as sp
 
-    from nlverify.theory.gains import conditions as gc
+    from nlverify.exact.eigen import eigenvalue_bound
 
     lam = sp.Integer(1) + sp.Rational(1, 2 * 10**12)
     M = sp.Matrix([[lam]])
-    monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([1.0 - 1e-9]))
-    upper = gc._rational_eig_bound(M, upper=True)
+    monkeypatch.setattr(np.linalg, "eigvalsh", lambda A: np.array([1.0 - 1e-9]))
+    upper = eigenvalue_bound(M, "upper", strict=True)
     assert upper is None or upper > lam
-    monkeypatch.setattr(gc.np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
-    lower = gc._rational_eig_bound(sp.Matrix([[1]]) * 1, upper=False)
+    monkeypatch.setattr(np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
+    lower = eigenvalue_bound(sp.Matrix([[1]]) * 1, "lower", strict=True)
     assert lower is None or lower < 1
 
 

@@ -49,12 +49,15 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
+from nlverify.exact.eigen import eigenvalue_bound as proven_eigenvalue_bound
+from nlverify.exact.eigen import rayleigh_quotient
+from nlverify.exact.ldl import positive_definite
+from nlverify.exact.rounding import above, as_sympy, below
 from nlverify.model.system import Model
 from nlverify.symbols.parse import sat
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.euler_lagrange.bounds import Bound
 from nlverify.theory.energy.templates import Step, Template, _Loop, _quad, _shift, _sym, _zero, forces, time_derivative
-from nlverify.theory.gains.conditions import _rational_eig_bound, exact_positive_definite
 
 __all__ = ["Constants", "Shape", "GlobalProof", "shape_of", "constants_from", "epsilon_star", "choose", "template",
            "prove_gas"]
@@ -95,9 +98,9 @@ def shape_of(kind: str, n: int) -> Shape:
     if kind == "pid_normalized":
         return Shape(kind, sp.Integer(1), sp.Integer(1))
     root = math.sqrt(n)
-    gamma = sp.Rational(math.floor(10**9 / root), 10**9)
-    kappa = sp.Rational(math.ceil(10**9 * root), 10**9)
-    assert gamma**2 * n <= 1 <= kappa**2 / n  # floor/ceil of a float that is off by < 1e-15
+    gamma, kappa = as_sympy(below(1 / root, 9)), as_sympy(above(root, 10))
+    # the directed roundings of a float that is off by < 1e-15: checked exactly, as the proof needs
+    assert gamma**2 * n <= 1 <= kappa**2 / n
     return Shape(kind, gamma, kappa)
 
 
@@ -184,7 +187,7 @@ def _check_exact(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matr
         # δ > 0 and t > 0 are part of the derivation (the ζ terms cancel for t = ε/δ; (B)-(D) hold
         # trivially for δ < 0, so a negative ε must not get here on the float scoring alone)
         "delta = eps/t > 0, t > 0": bool(delta > 0 and t > 0),
-        "Kp - t Ki - lambda I > 0": exact_positive_definite(Kp - t * Ki - lam * sp.eye(n)) is True,
+        "Kp - t Ki - lambda I > 0": positive_definite(Kp - t * Ki - lam * sp.eye(n)).holds is True,
         "(A) mu = gamma lambda - k_g > 0": mu > 0,
         "(B) alpha = lam_K - delta (d_M + kappa k_c) > 0": alpha > 0,
         "(C) 4 alpha mu > delta |K|^2": 4 * alpha * mu > delta * c.norm2_K,
@@ -194,12 +197,13 @@ def _check_exact(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matr
 
 
 def _rational_below(x: float) -> sp.Rational:
-    """A short rational near x > 0 (9 significant digits, relative: t ~ 1e-12 for Ki ~ 1e13 must
-    not round to 0), 0 for x <= 0. Only a proposal: the exact checks decide."""
+    """The rational with 9 significant digits nearest x > 0 (relative: t ~ 1e-12 for Ki ~ 1e13 must
+    not round to 0) — the closer of ``exact.rounding``'s ``below`` and ``above`` — and 0 for x <= 0.
+    Only a proposal: the exact checks decide."""
     if not x > 0:
         return sp.Integer(0)
-    scale = sp.Integer(10) ** (8 - int(math.floor(math.log10(x))))
-    return sp.Integer(round(sp.Rational(Fraction(x)) * scale)) / scale
+    lo, hi = below(x, 9), above(x, 9)
+    return as_sympy(lo if Fraction(x) - lo <= hi - Fraction(x) else hi)
 
 
 def choose(eps: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix, c: Constants, shape: Shape, cells: int = 400):
@@ -311,7 +315,7 @@ def _applicable(model: Model) -> str | None:
             return f"the derivation needs a symmetric {key}"
         if L.control.kind == "pid_saturated" and not k[key].is_diagonal():
             return f"Arimoto's bound sat(q~)'Kp' q~ >= lambda |sat(q~)| |q~| / sqrt(n) needs a diagonal {key}"
-    if exact_positive_definite(k["ki"]) is not True:
+    if positive_definite(k["ki"]).holds is not True:
         return "Ki must be symmetric positive definite"
     if not law_epsilon(model).is_Rational:
         return "eps is not rational: cannot decide exactly"
@@ -328,26 +332,16 @@ def constants_from(model: Model, bounds: Mapping[str, Bound], sampled: bool = Fa
     if sampled:
         # refuting needs the optimistic side: λ_K ≥ λ_min(sym K), ‖K‖² ≤ λ_max(KᵀK) (Rayleigh
         # quotients, exact), not the proven bounds, which lie on the other side
-        lam_K, norm2 = _rayleigh(_sym(K), largest=False), _rayleigh(K.T * K, largest=True)
+        lam_K, norm2 = rayleigh_quotient(_sym(K), "lower"), rayleigh_quotient(K.T * K, "upper")
     else:
-        lam_K = _rational_eig_bound(_sym(K), upper=False)
-        norm2 = _rational_eig_bound(K.T * K, upper=True)
+        lam_K = proven_eigenvalue_bound(_sym(K), "lower", strict=True)
+        norm2 = proven_eigenvalue_bound(K.T * K, "upper", strict=True)
     if lam_K is None or norm2 is None or not lam_K > 0:
         return "sym(Kd + R) must be positive definite"
     vals = {b: sp.Rational(Fraction(bounds[b].best_sample if sampled else bounds[b].value)) for b in BOUND_NAMES}
     if not vals["d_m"] > 0:
         return "no positive d_m"
     return Constants(vals["d_m"], vals["d_M"], vals["k_c"], vals["k_g"], lam_K, norm2)
-
-
-def _rayleigh(M: sp.Matrix, largest: bool) -> sp.Rational:
-    """vᵀMv / vᵀv for a rationalized float eigenvector v of the symmetric rational M: exactly a
-    value in [λ_min, λ_max], so ≥ λ_min (and ≤ λ_max), whatever the float error."""
-    A = np.array(sp.Matrix(M).evalf(), dtype=float)
-    w, vecs = np.linalg.eigh((A + A.T) / 2)
-    col = vecs[:, int(np.argmax(w) if largest else np.argmin(w))]
-    v = sp.Matrix([sp.Rational(Fraction(float(x))) for x in col])
-    return (v.T * sp.Matrix(M) * v)[0, 0] / (v.T * v)[0, 0]
 
 
 def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> GlobalProof:

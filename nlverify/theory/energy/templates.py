@@ -48,7 +48,8 @@ from nlverify.interval.outward import round_down, ball_lower
 from nlverify.theory.euler_lagrange.bounds import eigenvalue_bound
 from nlverify.interval.minimize import minimize
 from nlverify.interval.matrix import interval_positive_definite, matrix_min_eig_lower
-from nlverify.theory.gains.conditions import exact_positive_definite
+from nlverify.exact.ldl import positive_definite, positive_semidefinite
+from nlverify.exact import rounding
 
 __all__ = ["ENERGY_KINDS", "STRICT_KINDS", "Template", "Step", "Region", "energy_template", "strict_template",
            "time_derivative", "prove_energy", "prove_strict", "epsilon_candidates"]
@@ -250,16 +251,6 @@ def time_derivative(model: Model, template: Template, tau: sp.Matrix) -> tuple[s
 
 
 # -- energy templates: GAS by identity + convexity + LaSalle ------------------------------------
-def _psd_rational(M: sp.Matrix) -> bool | None:
-    from nlverify.exact.ldl import is_psd
-    from nlverify.exact.rational import q as fq
-
-    M = sp.Matrix(M)
-    if not all(e.is_Rational for e in M) or M != M.T:
-        return None
-    return is_psd([[fq(str(M[i, j])) for j in range(M.cols)] for i in range(M.rows)])[0]
-
-
 def _strongly_convex(model: Model, U: sp.Expr) -> Step:
     el = model.plant.structure
     from nlverify.theory.euler_lagrange.bounds import gradient_jump_reason
@@ -269,7 +260,7 @@ def _strongly_convex(model: Model, U: sp.Expr) -> Step:
         return Step("shaped potential strongly convex", None, jump)
     H = sp.Matrix(model.numeric(sp.hessian(U, el.q)))
     if all(e.is_Rational for e in H):
-        pd = exact_positive_definite(H)
+        pd = positive_definite(H).holds
         return Step("shaped potential strongly convex", pd,
                     "its Hessian is the constant " + str(H.tolist()) + (" (positive definite, exact LDL')" if pd
                                                                          else " (not positive definite)"))
@@ -307,13 +298,13 @@ def prove_energy(model: Model, template: Template, d_m: float | None) -> tuple[b
     diss_ok = []
     for w, M in template.dissipated:
         M = sp.Matrix(num(M))
-        diss_ok.append(_psd_rational(_sym(M)))
+        diss_ok.append(positive_semidefinite(_sym(M)).holds)
     psd = all(v is True for v in diss_ok)
     steps.append(friction_step(model))
     steps.append(Step("dissipation positive semidefinite", psd if psd else (False if False in diss_ok else None),
                       "every dissipated quadratic form is PSD (exact LDL')" if psd
                       else "a dissipation matrix is not positive semidefinite: V' > 0 for some states"))
-    ext = [exact_positive_definite(_sym(sp.Matrix(num(M)))) for _, M in template.extra_quadratic]
+    ext = [positive_definite(_sym(sp.Matrix(num(M)))).holds for _, M in template.extra_quadratic]
     if ext:
         steps.append(Step("controller energy positive definite", all(ext) if None not in ext else None,
                           "the filter energy's matrix Kd B_f^-1 is positive definite (exact)"
@@ -351,12 +342,12 @@ def _lasalle_energy(model: Model, template: Template, tau: sp.Matrix) -> Step:
     rest = {s: 0 for s in el.dq}
     if L.control.kind == "pd_gravity":
         kd = sp.Matrix(num(template.dissipated[0][1]))
-        if not exact_positive_definite(_sym(kd)):
+        if not positive_definite(_sym(kd)).holds:
             return Step(name, None, "B Kd B' + R is not positive definite: V' = 0 does not force q' = 0")
         lead = "V' = 0 forces q' = 0 (B Kd B' + R > 0)"
     else:
         P_A = sp.Matrix(num(template.dissipated[1][1]))
-        if not exact_positive_definite(_sym(P_A)):
+        if not positive_definite(_sym(P_A)).holds:
             return Step(name, None, "Kd B_f^-1 A is not positive definite: V' = 0 does not force theta = 0")
         theta = L.xc + L.gains["b"] * L.y
         rest.update(dict(zip(L.xc, list(num(-L.gains["b"] * L.y)))))
@@ -428,7 +419,9 @@ def epsilon_candidates(minus_vdot: sp.Expr, W: sp.Expr, e_vars, region: "Region"
         pts.append(x)
     scored = []
     for x in np.geomspace(1e-3, 1e2, 61):
-        e = sp.Rational(x).limit_denominator(1000) if x >= 1e-2 else sp.Rational(round(x * 1e4), 10**4)
+        # short rationals keep the proof's LDL' pivots short; below 1e-2 a finer denominator keeps
+        # the grid's points apart
+        e = rounding.as_sympy(rounding.nearest(x, 1000 if x >= 1e-2 else 10**4))
         if e <= 0:
             continue
         try:
@@ -547,7 +540,7 @@ def prove_strict(model: Model, template: Template, eps: sp.Rational, region: Reg
     pd = pd and decide_zero(V_eps.xreplace(X0)) is True and all(
         decide_zero(sp.diff(V_eps, x).xreplace(X0)) is True for x in L.loop.states)
     zq = _zero(num(template.V - template.W - template.z_square).xreplace({EPS: eps}))
-    ki_pd = exact_positive_definite(_sym(sp.Matrix(num(L.gains["ki"]))))
+    ki_pd = positive_definite(_sym(sp.Matrix(num(L.gains["ki"])))).holds
     steps.append(Step("V positive definite", True if (pd and zq and ki_pd) else None,
                       "V(X0) = 0, grad V(X0) = 0 (exact), Hess V(X0) > 0 (interval LDL'); V = W + (eps/2)|z - Ki y~/eps|^2_{Ki^-1} "
                       "(identity), Ki > 0 (exact)" if (pd and zq and ki_pd) else "not proven"))

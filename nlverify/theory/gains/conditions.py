@@ -42,6 +42,9 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
+from nlverify.exact.eigen import eigenvalue_bound as proven_eigenvalue_bound
+from nlverify.exact.eigen import rayleigh_quotient
+from nlverify.exact.ldl import positive_definite
 from nlverify.model.closed_loop import close_loop
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
@@ -81,22 +84,9 @@ class GainReport:
 
 # -- exact matrix facts -------------------------------------------------------------------------
 def exact_positive_definite(M: sp.MatrixBase) -> bool | None:
-    """M = Mᵀ ≻ 0 by exact LDLᵀ on rationals (None when an entry is not rational)."""
-    M = sp.Matrix(M)
-    if not all(e.is_Rational for e in M):
-        return None
-    if M != M.T:
-        return False
-    A = M.copy()
-    n = A.rows
-    for k in range(n):
-        if A[k, k] <= 0:
-            return False
-        for i in range(k + 1, n):
-            factor = A[i, k] / A[k, k]
-            for j in range(k + 1, n):
-                A[i, j] -= factor * A[k, j]
-    return True
+    """M = Mᵀ ≻ 0 (None when an entry is not rational, False when M is not symmetric): the
+    kernel's ``exact.ldl.positive_definite(M).holds``."""
+    return positive_definite(M).holds
 
 
 def _is_diagonal(M: sp.MatrixBase) -> bool:
@@ -500,25 +490,6 @@ def _regressor_condition(residual: sp.Matrix, el: ELData) -> Condition:
                      role="hypothesis")
 
 
-def _rational_eig_bound(M: sp.Matrix, upper: bool) -> sp.Rational | None:
-    """A rational μ < λ_min(M) (μ > λ_max(M) when ``upper``) of a symmetric rational M, proven by
-    exact LDLᵀ of ±(M − μ I) ≻ 0; the float eigenvalue only proposes μ."""
-    A = np.array(M.evalf(), dtype=float)
-    ev = np.linalg.eigvalsh((A + A.T) / 2)
-    lam = float(ev.max() if upper else ev.min())
-    n = M.rows
-    for slack in (1e-9, 1e-6, 1e-3):
-        guess = lam + slack * max(1.0, abs(lam)) if upper else lam - slack * max(1.0, abs(lam))
-        mu = sp.Rational(Fraction(guess).limit_denominator(10**9))
-        # the returned μ itself is tested: shifting it by 1e-12 first (as this did) proved only
-        # λ_max < μ + 1e-12, so a float eigenvalue off by more than the slack could return a μ
-        # just below λ_max (‖K‖² or λ_min(Kp) on the wrong side in γ*)
-        test = mu * sp.eye(n) - M if upper else M - mu * sp.eye(n)
-        if exact_positive_definite(test):
-            return mu
-    return None
-
-
 def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bounds: Mapping[str, Bound]) -> Condition:
     """γ > γ*, the explicit form of Tomei's "γ suitably defined" (Eqs. (60)-(61)).
 
@@ -552,8 +523,10 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
     if missing:
         return Condition(name, None, f"{name}: no sound {', '.join(missing)}", role="explicit")
     Ks = (K + K.T) / 2
-    lam_p, lam_K = _rational_eig_bound(Kp, upper=False), _rational_eig_bound(Ks, upper=False)
-    norm2 = _rational_eig_bound(K.T * K, upper=True)  # ≥ ‖K‖²
+    # proven strict bounds (μ < λ_min, μ > λ_max), the kernel's contract for the proving side
+    lam_p = proven_eigenvalue_bound(Kp, "lower", strict=True)
+    lam_K = proven_eigenvalue_bound(Ks, "lower", strict=True)
+    norm2 = proven_eigenvalue_bound(K.T * K, "upper", strict=True)  # ≥ ‖K‖²
     if lam_p is None or lam_K is None or norm2 is None or not (lam_p > 0 and lam_K > 0):
         return Condition(name, None, f"{name}: Kp and sym(Kd + R) must be positive definite", role="explicit")
     d_m, d_M, k_c = (sp.Rational(Fraction(bounds[b].value)) for b in ("d_m", "d_M", "k_c"))
@@ -572,10 +545,8 @@ def _tomei_gamma(model: Model, control: ELControl, el: ELData, k: Mapping, bound
         s_m, s_M, s_c = samples
         # the refuting side: lambda_p, lambda_K at least, |K|^2 at most the true values (exact Rayleigh
         # quotients; a float eigenvalue below the true one made the sampled gamma* too large)
-        from nlverify.theory.energy.global_pid import _rayleigh
-
-        lp, lK = float(_rayleigh(Kp, largest=False)), float(_rayleigh(Ks, largest=False))
-        nK2 = float(_rayleigh(K.T * K, largest=True))
+        lp, lK = float(rayleigh_quotient(Kp, "lower")), float(rayleigh_quotient(Ks, "lower"))
+        nK2 = float(rayleigh_quotient(K.T * K, "upper"))
         sampled = max((2 * s_M + s_c / math.sqrt(2) + nK2 / lp) / lK, 2 * s_M / math.sqrt(lp * s_m))
         ev["gamma_star_sampled"] = sampled
         if float(gamma) <= _below(sampled):
