@@ -33,7 +33,7 @@ def whole(name: str, kind: str, size) -> dict:
 
     from nlverify.pipeline import load_spec
     from nlverify.theory.regions import energy_regions as R
-    from nlverify.theory.energy.templates import Region
+    from nlverify.interval.boxes import Region
 
     spec = load_spec(ROOT / "specs" / f"{name}.toml")
     t = time.process_time()
@@ -54,7 +54,7 @@ def phases(name: str, kind: str, size) -> dict:
 
     from nlverify.pipeline import load_spec
     from nlverify.theory.regions import energy_regions as R
-    from nlverify.theory.energy.templates import Region
+    from nlverify.interval.boxes import Region
 
     out: dict = {}
     spec = load_spec(ROOT / "specs" / f"{name}.toml")

@@ -304,15 +304,15 @@ def test_rational_eigenvalue_bound_is_on_the_proven_side(monkeypatch) -> None:
     import numpy as np
     import sympy as sp
 
-    from nlverify.exact.eigen import eigenvalue_bound
+    from nlverify.theory.energy.constants import eigenvalue
 
     lam = sp.Integer(1) + sp.Rational(1, 2 * 10**12)
     M = sp.Matrix([[lam]])
     monkeypatch.setattr(np.linalg, "eigvalsh", lambda A: np.array([1.0 - 1e-9]))
-    upper = eigenvalue_bound(M, "upper", strict=True)
+    upper = eigenvalue(M, "upper", sound=True)
     assert upper is None or upper > lam
     monkeypatch.setattr(np.linalg, "eigvalsh", lambda A: np.array([float(lam) + 1e-9]))
-    lower = eigenvalue_bound(sp.Matrix([[1]]) * 1, "lower", strict=True)
+    lower = eigenvalue(sp.Matrix([[1]]) * 1, "lower", sound=True)
     assert lower is None or lower < 1
 
 
@@ -435,6 +435,7 @@ def test_sampled_constants_are_on_the_optimistic_side(monkeypatch) -> None:
     other side, ~1e-9 relative, up to 1e-3 when the float eigenvalue needs the larger slack). With
     the float eigenvalues forced off by 1e-4, the exact values 8 and 64 (K = Kd = 8) must still be
     bounded on the refuting side."""
+    import numpy as np
     import sympy as sp
 
     from nlverify.theory.energy import global_pid as G
@@ -442,8 +443,8 @@ def test_sampled_constants_are_on_the_optimistic_side(monkeypatch) -> None:
 
     spec = load_spec(HERE / "gpid_spring_eps_3_3.toml")
     bounds = {b: Bound(b, "upper", 1.0, 1.0, "test") for b in G.BOUND_NAMES}
-    real = G.np.linalg.eigvalsh
-    monkeypatch.setattr(G.np.linalg, "eigvalsh", lambda A: real(A) * (1 - 1e-4))
+    real = np.linalg.eigvalsh
+    monkeypatch.setattr(np.linalg, "eigvalsh", lambda A: real(A) * (1 - 1e-4))
     c = G.constants_from(spec.model, bounds, sampled=True)
     assert c.lam_K >= 8 and c.norm2_K <= 64
     sound = G.constants_from(spec.model, bounds)
@@ -455,20 +456,24 @@ def test_tomei_refutation_uses_optimistic_eigenvalues(monkeypatch) -> None:
     lambda_p, lambda_K off float eigenvalues: 1e-4 too small (forced here) made it 12.4251 > the
     true 12.4238 (tomei_skew_kd_gamma_12_3.toml, by hand), and gamma = 12.424, above the true
     gamma* but below the one of the looser sound d_M = 1.001 (12.4241), was refuted."""
+    import numpy as np
     import sympy as sp
 
-    from nlverify.theory.gains import conditions as gc
+    from nlverify.theory.energy.adaptive_pd import gamma_star
+    from nlverify.theory.energy.loop import numeric_gains
     from nlverify.theory.euler_lagrange.bounds import Bound
 
-    real = gc._min_eig
-    monkeypatch.setattr(gc, "_min_eig", lambda M: real(M) * (1 - 1e-4))
+    # every float eigenvalue 1e-4 too small (the eigenvalues eigh proposes eigenvectors with too)
+    real_eigvalsh, real_eigh = np.linalg.eigvalsh, np.linalg.eigh
+    monkeypatch.setattr(np.linalg, "eigvalsh", lambda A: real_eigvalsh(A) * (1 - 1e-4))
+    monkeypatch.setattr(np.linalg, "eigh", lambda A: (lambda w, v: (w * (1 - 1e-4), v))(*real_eigh(A)))
     spec = load_spec(HERE / "tomei_skew_kd_gamma_12_3.toml")
-    model, control = spec.model, spec.model.controller.structure
-    k = gc._gains(model, control)
+    model = spec.model
+    k = numeric_gains(model)
     k["gamma"] = sp.Matrix([[sp.Rational("12.424")]])
     bounds = {"d_m": Bound("d_m", "lower", 1.0, 1.0, "test"), "d_M": Bound("d_M", "upper", 1.001, 1.0, "test"),
               "k_c": Bound("k_c", "upper", 0.0, 0.0, "test")}
-    cond = gc._tomei_gamma(model, control, model.plant.structure, k, bounds)
+    cond = gamma_star(model, k, bounds)
     assert cond.holds is not False, cond.detail
     k["gamma"] = sp.Matrix([[sp.Rational("12.423")]])  # below 12.42381: a true refutation
-    assert gc._tomei_gamma(model, control, model.plant.structure, k, bounds).holds is False
+    assert gamma_star(model, k, bounds).holds is False

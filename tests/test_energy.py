@@ -10,7 +10,9 @@ import sympy as sp
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
 from nlverify.pipeline import load_spec
+from nlverify.interval.boxes import Region
 from nlverify.theory.energy import templates as E
+from nlverify.theory.energy.derivative import forces, time_derivative
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,8 +61,8 @@ def test_pendulum_pd_gravity_vdot_by_hand(tmp_path):
     spec = _spec(tmp_path, 'kind = "pd_gravity"\nkp = [5]\nkd = [3]\nq_d = [0.5]')
     q, w = _symbols(spec, "q", "dq")
     template = E.energy_template(spec.model)
-    tau, _ = E.forces(spec.model)
-    vdot, _ = E.time_derivative(spec.model, template, tau)
+    tau, _ = forces(spec.model)
+    vdot, _ = time_derivative(spec.model, template, tau)
     assert sp.expand(vdot - (-(3 + sp.Rational(1, 2)) * w**2)) == 0
     assert sp.expand(spec.model.numeric(template.V) - (w**2 + sp.Rational(5, 2) * (q - sp.Rational(1, 2))**2)) == 0
     f = _finding(spec)
@@ -96,8 +98,8 @@ def test_pid_vdot_by_hand(tmp_path):
     spec = _spec(tmp_path, 'kind = "pid"\nkp = [30]\nkd = [4]\nki = [10]\nq_d = [0]', 'region = { ball = 0.5 }')
     q, w, v = _symbols(spec, "q", "dq", "v1")
     template = E.strict_template(spec.model)
-    tau, _ = E.forces(spec.model)
-    vdot, _ = E.time_derivative(spec.model, template, tau)
+    tau, _ = forces(spec.model)
+    vdot, _ = time_derivative(spec.model, template, tau)
     eps, half = E.EPS, sp.Rational(1, 2)
     hand = ((4 + half - 2 * eps) * w**2 + eps * q * 20 * sp.sin(q) + (30 * eps - 10) * q**2
             + eps * (4 + half) * q * w)
@@ -138,11 +140,11 @@ def test_option_errors(tmp_path):
 
 
 def test_region_geometry():
-    ball = E.Region("ball", (1.0,))
+    ball = Region("ball", (1.0,))
     assert ball.outside(((0.8, 0.9), (0.8, 0.9)))
     assert not ball.outside(((0.6, 0.9), (0.0, 0.1)))
     assert ball.inside(((0.0, 0.5), (0.0, 0.5)))
-    box = E.Region("box", (1.0, 2.0))
+    box = Region("box", (1.0, 2.0))
     assert box.inside(((-1.0, 1.0), (-2.0, 2.0))) and box.outside(((1.1, 1.2), (0, 1)))
 
 
@@ -206,8 +208,8 @@ def test_dirty_derivative_vdot_by_hand(tmp_path):
     spec = _spec(tmp_path, 'kind = "dirty_derivative"\nkp = [25]\nkd = [2]\na = [10]\nb = [4]\nq_d = [0.5]')
     w, qc, q = _symbols(spec, "dq", "qc1", "q")
     template = E.energy_template(spec.model)
-    tau, _ = E.forces(spec.model)
-    vdot, _ = E.time_derivative(spec.model, template, tau)
+    tau, _ = forces(spec.model)
+    vdot, _ = time_derivative(spec.model, template, tau)
     theta = qc + 4 * q
     assert sp.expand(vdot - (-sp.Rational(1, 2) * w**2 - sp.Rational(2 * 10, 4) * theta**2)) == 0
     assert _finding(spec).holds is True
@@ -220,8 +222,8 @@ def test_two_link_pd_gravity_vdot_by_hand():
     f = lookup(claim.kind).check(spec.model, claim)
     dq1, dq2 = _symbols(spec, "dq1", "dq2")
     template = E.energy_template(spec.model)
-    tau, _ = E.forces(spec.model)
-    vdot, _ = E.time_derivative(spec.model, template, tau)
+    tau, _ = forces(spec.model)
+    vdot, _ = time_derivative(spec.model, template, tau)
     assert sp.simplify(vdot - (-7 * dq1**2 - 3 * dq2**2)) == 0
     assert f.holds is True
 

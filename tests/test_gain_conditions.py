@@ -154,7 +154,7 @@ def test_tomei_gamma_threshold_matches_hand_algebra(tmp_path):
 
 
 def test_tomei_lyapunov_derivative_identity():
-    """The identity behind _tomei_gamma, on the Pelican arm's own closed loop (C from the model's
+    """The identity behind adaptive_pd.gamma_star, on the Pelican arm's own closed loop (C from the model's
     Christoffel symbols): V' = -gamma q'K q' + h'' D q' + h' C(q, q')' q' - h' Kp q~ - h' K q',
     evaluated at random points to 25 digits."""
     import random

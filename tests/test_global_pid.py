@@ -13,6 +13,8 @@ import sympy as sp
 from nlverify.claims.registry import lookup
 from nlverify.pipeline import load_spec
 from nlverify.theory.energy import global_pid as G
+from nlverify.theory.energy.derivative import forces, identically_zero_with_free_atoms, time_derivative
+from nlverify.theory.energy.loop import Loop
 
 import hand_pelican as hp
 
@@ -46,11 +48,11 @@ def test_exact_conditions_of_a_hand_solved_case():
     c = G.Constants(*(sp.Integer(v) for v in (1, 1, 0, 0, 2, 4)))
     one = sp.eye(1)
     # t = 1/2: Kp - t Ki = 1/2, so lambda must be just below 1/2 (= 1/2 is only PSD); delta = 2 eps
-    ok, _ = G._check_exact(sp.Rational(1, 6), sp.Rational(1, 2), sp.Rational(49, 100), one, one, c, KELLY)
+    ok, _ = G.exact_conditions(sp.Rational(1, 6), sp.Rational(1, 2), sp.Rational(49, 100), one, one, c, KELLY)
     assert ok  # delta = 1/3 < 2 mu / (1 + mu) = 0.658
-    ok, checks = G._check_exact(sp.Rational(1, 2), sp.Rational(1, 2), sp.Rational(49, 100), one, one, c, KELLY)
+    ok, checks = G.exact_conditions(sp.Rational(1, 2), sp.Rational(1, 2), sp.Rational(49, 100), one, one, c, KELLY)
     assert not ok and not checks["(C) 4 alpha mu > delta |K|^2"]  # delta = 1: 4 * 1 * 0.49 < 4
-    ok, checks = G._check_exact(sp.Rational(1, 6), sp.Rational(1, 2), sp.Rational(1, 2), one, one, c, KELLY)
+    ok, checks = G.exact_conditions(sp.Rational(1, 6), sp.Rational(1, 2), sp.Rational(1, 2), one, one, c, KELLY)
     assert not ok and not checks["Kp - t Ki - lambda I > 0"]
 
 
@@ -137,14 +139,14 @@ def test_pendulum_eps_star_by_hand():
 def test_the_identity_check_catches_an_inconsistent_template():
     # delta must be eps / t for the zeta terms to cancel; with another delta V' keeps a zeta term
     model = load_spec(PENDULUM).model
-    L = G._Loop(model)
+    L = Loop(model)
     template, _ = G.template(model, sp.Rational(1, 2), sp.Rational(3, 2), KELLY)  # eps / t = 2
-    tau, _ = G.forces(model)
-    vdot, _ = G.time_derivative(model, template, tau)
-    assert G._identity(vdot - model.numeric(template.target), model.numeric(G._norm_sq(L))) is not True
+    tau, _ = forces(model)
+    vdot, _ = time_derivative(model, template, tau)
+    assert identically_zero_with_free_atoms(vdot - model.numeric(template.target), model.numeric(L.norm_sq)) is not True
     template, _ = G.template(model, sp.Rational(1, 2), sp.Integer(2), KELLY)
-    vdot, _ = G.time_derivative(model, template, tau)
-    assert G._identity(vdot - model.numeric(template.target), model.numeric(G._norm_sq(L))) is True
+    vdot, _ = time_derivative(model, template, tau)
+    assert identically_zero_with_free_atoms(vdot - model.numeric(template.target), model.numeric(L.norm_sq)) is True
 
 
 def test_upright_pendulum_with_weak_spring_never_passes(tmp_path):
@@ -191,13 +193,13 @@ def test_shape_constants_bound_sqrt_n_on_the_safe_side():
 
 def test_saturated_identity_check_catches_an_inconsistent_template():
     model = load_spec(SAT_SPEC).model
-    L = G._Loop(model)
+    L = Loop(model)
     shape = G.shape_of("pid_saturated", 2)
-    tau, _ = G.forces(model)
+    tau, _ = forces(model)
     for delta, expected in ((sp.Rational(3, 2), None), (sp.Integer(2), True)):  # eps / t = 2
         template, _ = G.template(model, sp.Rational(1, 2), delta, shape)
-        vdot, _ = G.time_derivative(model, template, tau)
-        assert G._identity(vdot - model.numeric(template.target), model.numeric(G._norm_sq(L))) is expected
+        vdot, _ = time_derivative(model, template, tau)
+        assert identically_zero_with_free_atoms(vdot - model.numeric(template.target), model.numeric(L.norm_sq)) is expected
 
 
 def test_saturated_ki_too_large_fails_and_gas_is_not_claimed(tmp_path):

@@ -37,20 +37,22 @@ from nlverify.model.system import Model
 from nlverify.symbols.parse import sat
 from nlverify.symbols.printer import format_expr
 from nlverify.spec.reader import TableReader
+from nlverify.theory.energy import strict_las, strict_search
+from nlverify.theory.energy import templates as E
+from nlverify.theory.energy.derivative import forces, time_derivative
+from nlverify.theory.energy.energy_gas import prove_energy_gas
+from nlverify.theory.energy.strict_search import DEFAULT_BALLS
 
-_DEFAULT_BALLS = (0.5, 0.2, 0.1)
 #: Default work budgets (about 20 s of interval arithmetic on the 2-core CI machine for a regional
 #: proof). Regional proofs: one budget for the whole claim; pid: one per (epsilon, region) tried.
 MAX_BOXES = {"regional": 20000, "strict": 6000}
 MAX_OPERATIONS = 200_000_000
-MAX_CANDIDATES = 2 * len(_DEFAULT_BALLS)
+MAX_CANDIDATES = 2 * len(DEFAULT_BALLS)
 
 
 def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     from nlverify.model.el_control import ELControl
     from nlverify.interval.boxes import Region
-    from nlverify.theory.energy.templates import ENERGY_KINDS, STRICT_KINDS
-
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl):
         raise reader.error("energy_lyapunov needs one of the article's EL controller kinds", "kind",
@@ -59,14 +61,14 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
 
     kind = control.kind
     regional = kind in REGION_KINDS or kind == "pid_normalized"
-    default = "LAS" if kind in STRICT_KINDS or regional else "GAS"
+    default = "LAS" if kind in E.STRICT_KINDS or regional else "GAS"
     if kind == "pd_adaptive":
         default, choices = "convergence", ["convergence", "GAS"]
     else:
         choices = ["GAS", "LAS", "UUB"] if kind in REGION_KINDS else ["GAS", "LAS"]
     prop = reader.string("property", default, choices=choices)
     eps = reader.number("epsilon", None, positive=True)
-    if eps is not None and kind not in STRICT_KINDS:
+    if eps is not None and kind not in E.STRICT_KINDS:
         raise reader.error(f"the {kind} certificate has no epsilon cross term" + (
             "" if regional else " (it is the energy itself)") + ": epsilon is not used",
             "epsilon", suggestion="Remove epsilon; it is searched or fixed for pid loops.")
@@ -104,7 +106,7 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     max_boxes = reader.integer("max_boxes", MAX_BOXES["regional" if regional else "strict"], minimum=100)
     max_operations = reader.integer("max_operations", MAX_OPERATIONS, minimum=10_000)
     max_candidates = reader.integer("max_candidates", MAX_CANDIDATES, minimum=1)
-    if max_candidates != MAX_CANDIDATES and kind not in STRICT_KINDS:
+    if max_candidates != MAX_CANDIDATES and kind not in E.STRICT_KINDS:
         raise reader.error(f"max_candidates counts the epsilon values of a pid certificate; the {kind} certificate "
                            "has none", "max_candidates", suggestion="Remove max_candidates.")
     return {"property": prop, "epsilon": eps, "region": region, "max_boxes": max_boxes,
@@ -141,7 +143,6 @@ def check_energy(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "an energy-based Lyapunov certificate of the set-point")) is not None:
         return refused
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.energy import templates as E
 
     control = model.controller.structure
     kind, opts = control.kind, claim.options
@@ -176,31 +177,25 @@ def _steps(steps) -> dict:
 
 
 def _check_energy_kind(model: Model, opts, d_m) -> Finding:
-    from nlverify.theory.energy import templates as E
-
-    template = E.energy_template(model)
-    holds, steps, vdot = E.prove_energy(model, template, d_m)
+    proof = prove_energy_gas(model, d_m)
     evidence: dict[str, Any] = {"template": "total energy + shaped potential" + (
         " + filter energy V_c (Prop. 4)" if model.controller.structure.kind == "dirty_derivative" else ""),
-        "V": format_expr(template.V), "parts": E.template_text(model, template),
-        "V_dot": format_expr(template.target), "V_dot_computed": format_expr(vdot),
-        "steps": _steps(steps), "property": opts["property"], "region": "all states (global)"}
-    if holds:
-        return Finding(True, f"V = energy + shaped potential: V' = {format_expr(template.target)} (identity), V "
+        **proof.evidence, "steps": proof.steps_evidence(), "property": opts["property"],
+        "region": "all states (global)"}
+    if proof.holds:
+        return Finding(True, f"V = energy + shaped potential: V' = {proof.evidence['V_dot']} (identity), V "
                        "positive definite and radially unbounded, LaSalle => the set-point is GAS"
                        + (" (hence LAS)" if opts["property"] == "LAS" else ""), evidence)
-    failed = [s for s in steps if s.holds is not True]
-    return Finding(None, "the energy function is not proven a certificate: " + failed[0].name, evidence,
-                   "; ".join(f"{s.name}: {s.detail}" for s in failed))
+    return Finding(None, "the energy function is not proven a certificate: " + proof.failed[0].name, evidence,
+                   proof.reason)
 
 
 def _check_strict_kind(model: Model, opts) -> Finding:
     from nlverify.interval.boxes import Region
-    from nlverify.theory.energy import templates as E
 
     template = E.strict_template(model)
-    tau, step0 = E.forces(model)
-    vdot, step1 = E.time_derivative(model, template, tau)
+    tau, step0 = forces(model)
+    vdot, step1 = time_derivative(model, template, tau)
     evidence: dict[str, Any] = {"template": "Kelly's strict Lyapunov function: energy + shaped potential + "
                                 "eps q~'D q' + (eps/2) z'Ki^-1 z - z'y~, z = v - u*",
                                 "property": opts["property"], "steps": _steps([step0, step1])}
@@ -213,10 +208,10 @@ def _check_strict_kind(model: Model, opts) -> Finding:
     if not (step0.holds and step1.holds):
         return Finding(None, "the derivative of the template could not be formed exactly", evidence,
                        "; ".join(s.detail for s in (step0, step1) if not s.holds))
-    e_vars, sub = E.error_coordinates(model)
+    e_vars, sub = strict_las.error_coordinates(model)
     f = sp.expand(-vdot).xreplace(sub)
     W = model.numeric(template.W).xreplace(sub)
-    regions = [opts["region"]] if opts["region"] is not None else [Region("ball", (r,)) for r in _DEFAULT_BALLS]
+    regions = [opts["region"]] if opts["region"] is not None else [Region("ball", (r,)) for r in DEFAULT_BALLS]
     el, q_d = model.plant.structure, model.controller.structure.q_d
     names = [format_expr(s - model.numeric(d)) for s, d in zip(el.q, q_d)] + [s.name for s in el.dq]
     tried: list[dict] = []
@@ -225,7 +220,7 @@ def _check_strict_kind(model: Model, opts) -> Finding:
     for region in regions:
         vdot_here = vdot
         if kind == "pid_saturated":
-            inside, why = E.linear_zone(model, region)
+            inside, why = strict_search.linear_zone(model, region)
             if not inside:
                 tried.append({"region": region.describe(names), "epsilon": None, "note": why})
                 continue
@@ -235,7 +230,7 @@ def _check_strict_kind(model: Model, opts) -> Finding:
         if opts["epsilon"] is not None:
             candidates = [sp.Rational(opts["epsilon"])]
         else:
-            candidates = E.epsilon_candidates(f, W, e_vars, region, count=2)
+            candidates = strict_search.epsilon_candidates(f, W, e_vars, region, count=2)
         if not candidates:
             tried.append({"region": region.describe(names), "epsilon": None,
                           "note": "no epsilon in [1e-3, 100] makes W and -V' positive definite at the set-point"})
@@ -246,7 +241,7 @@ def _check_strict_kind(model: Model, opts) -> Finding:
                               "note": f"not tried: max_candidates = {opts['max_candidates']} proofs were attempted"})
                 continue
             attempts += 1
-            proof = E.prove_strict(model, template, eps, region, vdot_here,
+            proof = strict_las.prove_strict(model, template, eps, region, vdot_here,
                                    Budget(opts["max_boxes"], opts["max_operations"]), names)
             tried.append({"epsilon": str(eps), "region": region.describe(names), "holds": proof.holds,
                           "boxes": proof.boxes, "steps": _steps(proof.steps)})

@@ -43,24 +43,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
-from nlverify.exact.eigen import eigenvalue_bound as proven_eigenvalue_bound
-from nlverify.exact.eigen import rayleigh_quotient
 from nlverify.exact.ldl import positive_definite
 from nlverify.exact.rounding import above, as_sympy, below
 from nlverify.model.system import Model
+from nlverify.proof import Proof, Step
 from nlverify.symbols.parse import sat
 from nlverify.symbols.printer import format_expr
+from nlverify.theory.energy.constants import bound_values, eigenvalue
+from nlverify.theory.energy.derivative import (forces, identically_zero, identically_zero_with_free_atoms,
+                                               time_derivative)
+from nlverify.theory.energy.loop import Loop, quadratic_form, shifted, symmetric_part
+from nlverify.theory.energy.templates import Template
 from nlverify.theory.euler_lagrange.bounds import Bound
-from nlverify.theory.energy.templates import Step, Template, _Loop, _quad, _shift, _sym, _zero, forces, time_derivative
 
-__all__ = ["Constants", "Shape", "GlobalProof", "shape_of", "constants_from", "epsilon_star", "choose", "template",
-           "prove_gas"]
+__all__ = ["BOUND_NAMES", "Constants", "Shape", "shape_of", "delta_max", "epsilon_star", "exact_conditions", "choose",
+           "float_symmetric", "law_epsilon", "template", "out_of_scope", "constants_from", "prove_gas"]
 
 BOUND_NAMES = ("d_m", "d_M", "k_c", "k_g")
 
@@ -95,6 +98,7 @@ class Shape:
 
 
 def shape_of(kind: str, n: int) -> Shape:
+    """Kelly's h: γ = κ = 1; Arimoto's sat on n coordinates: γ ≤ 1/√n ≤ √n ≤ κ, rational."""
     if kind == "pid_normalized":
         return Shape(kind, sp.Integer(1), sp.Integer(1))
     root = math.sqrt(n)
@@ -102,13 +106,6 @@ def shape_of(kind: str, n: int) -> Shape:
     # the directed roundings of a float that is off by < 1e-15: checked exactly, as the proof needs
     assert gamma**2 * n <= 1 <= kappa**2 / n
     return Shape(kind, gamma, kappa)
-
-
-@dataclass(frozen=True)
-class GlobalProof:
-    holds: bool | None
-    steps: tuple[Step, ...]
-    evidence: Mapping = field(default_factory=dict)
 
 
 # -- the scalar conditions ------------------------------------------------------------------------
@@ -176,7 +173,7 @@ def epsilon_star(Kp: np.ndarray, Ki: np.ndarray, c: Mapping[str, float], shape: 
     return float(values[best]), float(grid[best]), float(upper)
 
 
-def _check_exact(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix,
+def exact_conditions(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix,
                  c: Constants, shape: Shape) -> tuple[bool, dict[str, bool]]:
     """Conditions (A)-(D) in exact rationals for δ = ε/t and a claimed λ ≤ λ_min(Kp − t Ki)."""
     delta = eps / t
@@ -196,7 +193,7 @@ def _check_exact(eps: sp.Rational, t: sp.Rational, lam: sp.Rational, Kp: sp.Matr
     return all(checks.values()), checks
 
 
-def _rational_below(x: float) -> sp.Rational:
+def _proposal(x: float) -> sp.Rational:
     """The rational with 9 significant digits nearest x > 0 (relative: t ~ 1e-12 for Ki ~ 1e13 must
     not round to 0) — the closer of ``exact.rounding``'s ``below`` and ``above`` — and 0 for x <= 0.
     Only a proposal: the exact checks decide."""
@@ -209,7 +206,7 @@ def _rational_below(x: float) -> sp.Rational:
 def choose(eps: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix, c: Constants, shape: Shape, cells: int = 400):
     """t (rational) with the largest relative slack δ_max(λ(t))/δ − 1 for δ = ε/t, λ proven by
     exact LDLᵀ just below the float λ_min; returns (t, λ, δ, checks) or None."""
-    Kpf, Kif = _np(Kp), _np(Ki)
+    Kpf, Kif = float_symmetric(Kp), float_symmetric(Ki)
     cf = c.floats()
     if float(shape.gamma) * _lam(Kpf, Kif, 0.0) - cf["k_g"] <= 0:
         return None
@@ -222,17 +219,18 @@ def choose(eps: sp.Rational, Kp: sp.Matrix, Ki: sp.Matrix, c: Constants, shape: 
     for slack, t in scored[:5]:
         if slack <= 0:
             break
-        tq = _rational_below(t) or sp.Rational(1, 10**6)
+        tq = _proposal(t) or sp.Rational(1, 10**6)
         lam_f = _lam(Kpf, Kif, float(tq))
         for shrink in (1e-6, 1e-3, 1e-2):
-            lam = _rational_below(lam_f - shrink * abs(lam_f))
-            ok, checks = _check_exact(eps, tq, lam, Kp, Ki, c, shape)
+            lam = _proposal(lam_f - shrink * abs(lam_f))
+            ok, checks = exact_conditions(eps, tq, lam, Kp, Ki, c, shape)
             if ok:
                 return tq, lam, eps / tq, checks
     return None
 
 
-def _np(M: sp.Matrix) -> np.ndarray:
+def float_symmetric(M: sp.Matrix) -> np.ndarray:
+    """The symmetric part of M in floats (for the estimates that only choose t)."""
     A = np.array(sp.Matrix(M).evalf(), dtype=float)
     return (A + A.T) / 2
 
@@ -246,7 +244,7 @@ def law_epsilon(model: Model) -> sp.Rational:
 # -- the template and the identity ------------------------------------------------------------------
 def template(model: Model, t: sp.Rational, delta: sp.Rational, shape: Shape) -> tuple[Template, sp.Expr]:
     """V and the claimed V' (module docstring) for t and δ, on the loop's own symbols."""
-    L = _Loop(model)
+    L = Loop(model)
     el, k = L.el, L.gains
     D, C = sp.Matrix(el.D), sp.Matrix(el.C)
     K = k["kd"] + sp.Matrix(el.R)
@@ -254,48 +252,25 @@ def template(model: Model, t: sp.Rational, delta: sp.Rational, shape: Shape) -> 
     if shape.saturated:
         h = q_t.applyfunc(sat)
     else:
-        h = q_t / (1 + sp.sqrt(_norm_sq(L)))
+        h = q_t / (1 + sp.sqrt(L.norm_sq))
     hdot = h.jacobian(el.q) * dq
     g, g_d = sp.Matrix(el.g), sp.Matrix(el.g).xreplace(dict(zip(el.q, L.control.q_d)))
     Kp_shaped = k["kp"] - t * k["ki"]
-    U = _shift(el.V - (q_t.T * g_d)[0, 0], el.q, L.q_d) + sp.Rational(1, 2) * _quad(q_t, Kp_shaped)
+    U = shifted(el.V - (q_t.T * g_d)[0, 0], el.q, L.q_d) + sp.Rational(1, 2) * quadratic_form(q_t, Kp_shaped)
     zeta = L.xc - t * k["ki"] * q_t - L.u_star
-    kinetic = sp.Rational(1, 2) * _quad(dq, D)
+    kinetic = sp.Rational(1, 2) * quadratic_form(dq, D)
     cross = delta * (h.T * D * dq)[0, 0]
-    integral = _quad(zeta, k["ki"].inv()) / (2 * t)
-    target = (-_quad(dq, K) + delta * (hdot.T * D * dq)[0, 0] + delta * (h.T * C.T * dq)[0, 0]
+    integral = quadratic_form(zeta, k["ki"].inv()) / (2 * t)
+    target = (-quadratic_form(dq, K) + delta * (hdot.T * D * dq)[0, 0] + delta * (h.T * C.T * dq)[0, 0]
               - delta * (h.T * K * dq)[0, 0] - delta * (h.T * (g - g_d + Kp_shaped * q_t))[0, 0])
     parts = {"kinetic energy": kinetic, "shaped potential": U,
              ("saturated" if shape.saturated else "normalized") + " cross term": cross, "integrator energy": integral}
     return Template(shape.kind, kinetic + U + cross + integral, dq + delta * h, U, parts, target), zeta
 
 
-def _norm_sq(L: _Loop) -> sp.Expr:
-    return sum((c**2 for c in L.q_tilde), sp.Integer(0))
-
-
-def _identity(expr: sp.Expr, norm_sq: sp.Expr) -> bool | None:
-    """expr == 0, with ‖q̃‖ = sqrt(norm_sq), every sat(·) and every Piecewise (sat') replaced by
-    free symbols first: an identity in free symbols holds in particular at their true values,
-    and it is then a rational-function identity that cancel decides (simplify on radicals and
-    Piecewise is slow and may miss it)."""
-    rho = sp.Dummy("rho", positive=True)
-    target = sp.expand(norm_sq)
-
-    def is_root(x) -> bool:
-        return x.is_Pow and x.exp.is_Rational and x.exp.q == 2 and sp.expand(x.base - target) == 0
-
-    e = sp.expand(expr).replace(is_root, lambda x: rho ** int(2 * x.exp))
-    atoms = e.atoms(sat, sp.Piecewise)
-    e = e.xreplace({a: sp.Dummy(f"w{i}") for i, a in enumerate(sorted(atoms, key=sp.default_sort_key))})
-    if sp.cancel(sp.together(e)) == 0:
-        return True
-    return None if atoms else _zero(expr)
-
-
-def _applicable(model: Model) -> str | None:
+def out_of_scope(model: Model) -> str | None:
     """Why the derivation does not cover this loop (None: it does)."""
-    L = _Loop(model)
+    L = Loop(model)
     el, k = L.el, L.gains
     num = model.numeric
     if L.B != sp.eye(el.n):
@@ -324,40 +299,36 @@ def _applicable(model: Model) -> str | None:
 
 def constants_from(model: Model, bounds: Mapping[str, Bound], sampled: bool = False) -> Constants | str:
     """The sound constants (or, with ``sampled``, the best sampled ones, for refuting), or why not."""
-    L = _Loop(model)
+    L = Loop(model)
     K = L.gains["kd"] + sp.Matrix(model.numeric(sp.Matrix(L.el.R)))
-    missing = [b for b in BOUND_NAMES if (bounds[b].best_sample if sampled else bounds[b].value) is None]
-    if missing:
-        return f"no {'sampled' if sampled else 'sound'} {', '.join(missing)}"
-    if sampled:
-        # refuting needs the optimistic side: λ_K ≥ λ_min(sym K), ‖K‖² ≤ λ_max(KᵀK) (Rayleigh
-        # quotients, exact), not the proven bounds, which lie on the other side
-        lam_K, norm2 = rayleigh_quotient(_sym(K), "lower"), rayleigh_quotient(K.T * K, "upper")
-    else:
-        lam_K = proven_eigenvalue_bound(_sym(K), "lower", strict=True)
-        norm2 = proven_eigenvalue_bound(K.T * K, "upper", strict=True)
+    vals = bound_values(bounds, BOUND_NAMES, sampled=sampled)
+    if isinstance(vals, str):
+        return vals
+    # refuting needs the optimistic side: λ_K ≥ λ_min(sym K), ‖K‖² ≤ λ_max(KᵀK) (Rayleigh
+    # quotients, exact), not the proven bounds, which lie on the other side
+    lam_K = eigenvalue(symmetric_part(K), "lower", sound=not sampled)
+    norm2 = eigenvalue(K.T * K, "upper", sound=not sampled)
     if lam_K is None or norm2 is None or not lam_K > 0:
         return "sym(Kd + R) must be positive definite"
-    vals = {b: sp.Rational(Fraction(bounds[b].best_sample if sampled else bounds[b].value)) for b in BOUND_NAMES}
     if not vals["d_m"] > 0:
         return "no positive d_m"
     return Constants(vals["d_m"], vals["d_M"], vals["k_c"], vals["k_g"], lam_K, norm2)
 
 
-def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> GlobalProof:
+def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> Proof:
     """GAS of the nonlinear PID loop: conditions (A)-(D) for a chosen t, and the V' identity."""
     steps: list[Step] = []
-    why = _applicable(model)
+    why = out_of_scope(model)
     if why is not None:
-        return GlobalProof(None, (Step("scope", None, why),))
+        return Proof(None, (Step("scope", None, why),))
     c = constants_from(model, bounds)
     if isinstance(c, str):
-        return GlobalProof(None, (Step("constants", None, c),))
-    L = _Loop(model)
+        return Proof(None, (Step("constants", None, c),))
+    L = Loop(model)
     k = L.gains
     shape = shape_of(L.control.kind, L.n)
     eps = law_epsilon(model)
-    est, t_best, _ = epsilon_star(_np(k["kp"]), _np(k["ki"]), c.floats(), shape)
+    est, t_best, _ = epsilon_star(float_symmetric(k["kp"]), float_symmetric(k["ki"]), c.floats(), shape)
     what = "sigma (Ki scale)" if shape.saturated else "eps"
     evidence: dict = {"constants": c.floats(), "law_epsilon": float(eps), "epsilon_star_estimate": est,
                       "t_at_epsilon_star": t_best, "gamma": str(shape.gamma), "kappa": str(shape.kappa)}
@@ -365,7 +336,7 @@ def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> GlobalProof:
     if chosen is None:
         steps.append(Step("conditions (A)-(D)", None, f"no t makes (A)-(D) hold: {what} = {float(eps):g} must be "
                           f"below {est:.4g} for these gains and bounds"))
-        return GlobalProof(None, tuple(steps), evidence)
+        return Proof(None, tuple(steps), evidence)
     t, lam, delta, checks = chosen
     steps.append(Step("conditions (A)-(D)", True, f"t = {t}, delta = eps/t = {delta}, lambda = {lam}: " +
                       "; ".join(checks) + " (exact rationals)"))
@@ -374,13 +345,13 @@ def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> GlobalProof:
     steps.append(s)
     vdot, s = time_derivative(model, tpl, tau)
     steps.append(s)
-    same = _identity(vdot - model.numeric(tpl.target), model.numeric(_norm_sq(L)))
+    same = identically_zero_with_free_atoms(vdot - model.numeric(tpl.target), model.numeric(L.norm_sq))
     steps.append(Step("V' identity", same, "V' equals the claimed form on this loop (the zeta terms cancel)" if same
                       else "could not prove V' equals the claimed form on this loop"))
     # LaSalle: at q = q_d, q' = 0 the loop's forces are exactly zeta
     at_rest = {**dict(zip(L.el.q, L.control.q_d)), **{s_: 0 for s_ in L.el.dq}}
     rest = sp.Matrix(tau).xreplace(at_rest) - sp.Matrix(zeta).xreplace(at_rest)
-    invariant = all(_zero(model.numeric(e)) for e in rest)
+    invariant = all(identically_zero(model.numeric(e)) for e in rest)
     steps.append(Step("LaSalle: D q'' = zeta at q~ = 0, q' = 0", invariant or None,
                       "so the largest invariant set in {W = 0} is zeta = 0, the set-point" if invariant
                       else "could not prove the forces at rest equal zeta"))
@@ -388,4 +359,4 @@ def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> GlobalProof:
     evidence.update({"t": str(t), "delta": str(delta), "lambda": str(lam), "V": format_expr(model.numeric(tpl.V)),
                      "parts": {k_: format_expr(model.numeric(v)) for k_, v in tpl.parts.items()},
                      "V_dot": format_expr(model.numeric(tpl.target))})
-    return GlobalProof(True if holds else None, tuple(steps), evidence)
+    return Proof(True if holds else None, tuple(steps), evidence)
