@@ -155,7 +155,7 @@ def test_claims_below_the_true_offset_never_pass(name, T):
     assert f.holds is not True
     # independent truth: a constant load's rest point already lies outside the claimed ball
     e = brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -3, 1)
-    assert math.sqrt(2) * abs(e) > claim.options["eta_at_most"]
+    assert math.sqrt(2) * abs(e) > claim.options.eta_at_most
 
 
 def test_coulomb_friction_left_in_the_loop_is_refused_by_the_ellipsoid():

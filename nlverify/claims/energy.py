@@ -1,14 +1,15 @@
 """``energy_lyapunov``: energy-based Lyapunov certificates for EL loops (issue 4, §5).
 
-The template comes with the controller kind (``theory.energy.templates``): the total energy plus the shaped
-potential for pd_gravity and dirty_derivative (GAS by an exact V' identity, a sound convexity
-bound and LaSalle), Kelly's strict function with an ε cross term for pid (LAS on a stated region,
-by interval arithmetic; GAS never passes, Prop. 5 being semiglobal), and for the position-feedback
-loops pd_observer (Prop. 8) and pi2d (Prop. 7) the quadratic V of the linearization in the
-article's coordinates (``theory.regions.energy_regions``): LAS on a region, or for Prop. 8 a uniform
-ultimate bound η with the friction, the load disturbance and the uncompensated gravity as bounded
-inputs (``property = "UUB"``, ``initial_ball``, ``gravity_compensation``, ``eta_at_most``).
-Kelly's normalized PID and Arimoto's saturated PID also take ``property = "GAS"``: their Lyapunov
+The template comes with the controller kind: the total energy plus the shaped potential for
+pd_gravity and dirty_derivative (GAS by an exact V' identity, a sound convexity bound and
+LaSalle: ``theory.energy.energy_gas``), Kelly's strict function with an ε cross term for pid (LAS
+on a stated region, by interval arithmetic: ``theory.energy.strict_search``; GAS never passes,
+Prop. 5 being semiglobal), and for the position-feedback loops pd_observer (Prop. 8) and pi2d
+(Prop. 7) the quadratic V of the linearization in the article's coordinates
+(``theory.regions.energy_regions``): LAS on a region, or for Prop. 8 a uniform ultimate bound η
+with the friction, the load disturbance and the uncompensated gravity as bounded inputs
+(``property = "UUB"``, ``initial_ball``, ``gravity_compensation``, ``eta_at_most``). Kelly's
+normalized PID and Arimoto's saturated PID also take ``property = "GAS"``: their Lyapunov
 functions with the cross term δ hᵀD q', h = q̃/(1 + ‖q̃‖) or sat(q̃), with δ chosen and the
 conditions proven exactly (``theory.energy.global_pid``). Tomei's adaptive PD takes ``property`` =
 "convergence" (default: q̃, q' → 0 from every state) or "GAS" (also Φ(q_d) of full column rank),
@@ -20,28 +21,36 @@ Options: ``property`` = "GAS" | "LAS" (default GAS for energy templates, LAS for
 ``max_boxes`` (boxes examined by one proof), ``max_operations`` (interval operations of one
 proof) and ``max_candidates`` (pid: the ε, region pairs tried). Budgets count work, never
 seconds, so every machine gets the same verdict.
+
+This module only reads the options (``EnergyOptions``), calls the engine of the controller kind
+and words its result as a ``Finding``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import sympy as sp
 
 from nlverify.budget import Budget
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.spec.loader import Claim
+from nlverify.claims.euler_lagrange import cached_bounds
 from nlverify.claims.registry import ClaimKind, Finding, register
+from nlverify.interval.boxes import Region
+from nlverify.model.el_control import ELControl
 from nlverify.model.system import Model
-from nlverify.symbols.parse import sat
-from nlverify.symbols.printer import format_expr
+from nlverify.proof import Proof
+from nlverify.spec.loader import Claim
 from nlverify.spec.reader import TableReader
-from nlverify.theory.energy import strict_las, strict_search
-from nlverify.theory.energy import templates as E
-from nlverify.theory.energy.derivative import forces, time_derivative
+from nlverify.theory.energy import adaptive_pd, global_pid
 from nlverify.theory.energy.energy_gas import prove_energy_gas
-from nlverify.theory.energy.strict_search import DEFAULT_BALLS
+from nlverify.theory.energy.strict_search import DEFAULT_BALLS, kelly_derivative, search_strict
+from nlverify.theory.energy.templates import ENERGY_KINDS, STRICT_KINDS
+from nlverify.theory.regions import energy_regions
+from nlverify.theory.regions.normalized_pid import prove_normalized_pid
+
+__all__ = ["EnergyOptions", "read_energy_options", "check_energy"]
 
 #: Default work budgets (about 20 s of interval arithmetic on the 2-core CI machine for a regional
 #: proof). Regional proofs: one budget for the whole claim; pid: one per (epsilon, region) tried.
@@ -50,54 +59,59 @@ MAX_OPERATIONS = 200_000_000
 MAX_CANDIDATES = 2 * len(DEFAULT_BALLS)
 
 
-def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
-    from nlverify.model.el_control import ELControl
-    from nlverify.interval.boxes import Region
+@dataclass(frozen=True)
+class EnergyOptions:
+    """An energy_lyapunov claim's options, checked against the loop by ``read_energy_options``.
+
+    ``region`` None: the engine's default regions. ``initial_ball``, ``drop_compensation`` and
+    ``eta_at_most`` belong to a pd_observer / pi2d UUB claim."""
+
+    property: str
+    epsilon: sp.Rational | None
+    region: Region | None
+    max_boxes: int
+    max_operations: int
+    max_candidates: int
+    initial_ball: float | None = None
+    drop_compensation: bool = False
+    eta_at_most: float | None = None
+
+    def budget(self) -> Budget:
+        """A fresh work budget for one proof."""
+        return Budget(self.max_boxes, self.max_operations)
+
+
+def _regional(kind: str) -> bool:
+    return kind in energy_regions.REGION_KINDS or kind == "pid_normalized"
+
+
+def read_energy_options(reader: TableReader, model: Model) -> EnergyOptions:
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl):
         raise reader.error("energy_lyapunov needs one of the article's EL controller kinds", "kind",
                            suggestion="Use controller kind pd_gravity, dirty_derivative, pid, pid_saturated, pd_observer or pi2d.")
-    from nlverify.theory.regions.energy_regions import REGION_KINDS
-
     kind = control.kind
-    regional = kind in REGION_KINDS or kind == "pid_normalized"
-    default = "LAS" if kind in E.STRICT_KINDS or regional else "GAS"
+    regional = _regional(kind)
+    default = "LAS" if kind in STRICT_KINDS or regional else "GAS"
     if kind == "pd_adaptive":
         default, choices = "convergence", ["convergence", "GAS"]
     else:
-        choices = ["GAS", "LAS", "UUB"] if kind in REGION_KINDS else ["GAS", "LAS"]
+        choices = ["GAS", "LAS", "UUB"] if kind in energy_regions.REGION_KINDS else ["GAS", "LAS"]
     prop = reader.string("property", default, choices=choices)
     eps = reader.number("epsilon", None, positive=True)
-    if eps is not None and kind not in E.STRICT_KINDS:
+    if eps is not None and kind not in STRICT_KINDS:
         raise reader.error(f"the {kind} certificate has no epsilon cross term" + (
             "" if regional else " (it is the energy itself)") + ": epsilon is not used",
             "epsilon", suggestion="Remove epsilon; it is searched or fixed for pid loops.")
-    extra: dict[str, Any] = {}
-    if regional:
-        extra = _read_regional(reader, model, prop)
+    uub = _read_uub(reader, model, prop) if regional else (None, False, None)
     region = None
     if reader.has("region"):
         if prop == "UUB":
             raise reader.error("a UUB claim takes initial_ball (the ball of initial conditions), not region",
                                "region", suggestion="Write initial_ball = 0.5; the ultimate bound is computed.")
-        table = reader.table("region")
         # (q - q_d, q') for the PID kinds; every loop coordinate (the article's x) for Props. 7, 8
-        n2 = len(model.closed_loop.states) if regional else 2 * model.plant.structure.n
-        if table.has("ball") == table.has("box"):
-            raise table.error("give exactly one of ball = r or box = [half-widths]",
-                              suggestion="For example region = { ball = 0.5 }.")
-        if table.has("ball"):
-            region = Region("ball", (float(table.number("ball", positive=True)),))
-        else:
-            values = table.array("box", length=n2)
-            sizes = []
-            for i, v in enumerate(values):
-                if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
-                    raise table.error(f"expected a positive number, got {v!r}", "box", i,
-                                      suggestion="One half-width per error coordinate (q - q_d, then q').")
-                sizes.append(float(v))
-            region = Region("box", tuple(sizes))
-        table.finish()
+        region = _read_region(reader.table("region"),
+                              len(model.closed_loop.states) if regional else 2 * model.plant.structure.n)
     if reader.has("time_budget"):
         raise reader.error("time_budget is no longer an option: a verdict must not depend on how busy the machine is",
                            "time_budget", suggestion="Budgets count work instead: use max_boxes (boxes examined), "
@@ -106,25 +120,44 @@ def read_energy_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
     max_boxes = reader.integer("max_boxes", MAX_BOXES["regional" if regional else "strict"], minimum=100)
     max_operations = reader.integer("max_operations", MAX_OPERATIONS, minimum=10_000)
     max_candidates = reader.integer("max_candidates", MAX_CANDIDATES, minimum=1)
-    if max_candidates != MAX_CANDIDATES and kind not in E.STRICT_KINDS:
+    if max_candidates != MAX_CANDIDATES and kind not in STRICT_KINDS:
         raise reader.error(f"max_candidates counts the epsilon values of a pid certificate; the {kind} certificate "
                            "has none", "max_candidates", suggestion="Remove max_candidates.")
-    return {"property": prop, "epsilon": eps, "region": region, "max_boxes": max_boxes,
-            "max_operations": max_operations, "max_candidates": max_candidates, **extra}
+    return EnergyOptions(prop, eps, region, max_boxes, max_operations, max_candidates, *uub)
 
 
-def _read_regional(reader: TableReader, model: Model, prop: str) -> dict[str, Any]:
-    """pd_observer / pi2d keys: initial_ball, gravity_compensation and eta_at_most (UUB only)."""
+def _read_region(table: TableReader, n2: int) -> Region:
+    """``region = { ball = r }`` or ``{ box = [half-widths] }``, one half-width per coordinate."""
+    if table.has("ball") == table.has("box"):
+        raise table.error("give exactly one of ball = r or box = [half-widths]",
+                          suggestion="For example region = { ball = 0.5 }.")
+    if table.has("ball"):
+        region = Region("ball", (float(table.number("ball", positive=True)),))
+    else:
+        values = table.array("box", length=n2)
+        sizes = []
+        for i, v in enumerate(values):
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
+                raise table.error(f"expected a positive number, got {v!r}", "box", i,
+                                  suggestion="One half-width per error coordinate (q - q_d, then q').")
+            sizes.append(float(v))
+        region = Region("box", tuple(sizes))
+    table.finish()
+    return region
+
+
+def _read_uub(reader: TableReader, model: Model, prop: str) -> tuple[float | None, bool, float | None]:
+    """pd_observer / pi2d keys: (initial_ball, drop_compensation, eta_at_most), UUB only."""
     control = model.controller.structure
-    out: dict[str, Any] = {"initial_ball": None, "drop_compensation": False, "eta_at_most": None}
     uub_keys = ("initial_ball", "gravity_compensation", "eta_at_most")
     if prop != "UUB":
         for key in uub_keys:
             if reader.has(key):
                 raise reader.error(f"{key} belongs to a UUB claim", key,
                                    suggestion='Write property = "UUB", or remove the key.')
-        return out
-    out["initial_ball"] = float(reader.number("initial_ball", 0.5, positive=True))
+        return None, False, None
+    initial_ball = float(reader.number("initial_ball", 0.5, positive=True))
+    drop_compensation = False
     if reader.has("gravity_compensation"):
         if control.kind != "pd_observer":
             raise reader.error("gravity_compensation is a pd_observer option (Eq. (75) with or without u*)",
@@ -133,31 +166,25 @@ def _read_regional(reader: TableReader, model: Model, prop: str) -> dict[str, An
         if comp and not control.gravity_compensation:
             raise reader.error("the controller has no gravity compensation to keep", "gravity_compensation",
                                suggestion="Set gravity_compensation = true in [controller] as well, or remove the key.")
-        out["drop_compensation"] = not comp
+        drop_compensation = not comp
     eta = reader.number("eta_at_most", None, positive=True)
-    out["eta_at_most"] = float(eta) if eta is not None else None
-    return out
+    return initial_ball, drop_compensation, float(eta) if eta is not None else None
 
 
 def check_energy(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "an energy-based Lyapunov certificate of the set-point")) is not None:
         return refused
-    from nlverify.claims.euler_lagrange import cached_bounds
-
-    control = model.controller.structure
-    kind, opts = control.kind, claim.options
+    kind, opts = model.controller.structure.kind, claim.options
     try:
-        if kind in E.ENERGY_KINDS:
-            finding = _check_energy_kind(model, opts, cached_bounds(model, ("d_m",))["d_m"].value)
-            if opts["region"] is not None and finding.holds:
+        if kind in ENERGY_KINDS:
+            finding = _check_energy_kind(model, opts)
+            if opts.region is not None and finding.holds:
                 finding = Finding(finding.holds, finding.summary,
                                   {**finding.evidence, "note": "the region is not needed: the result is global"})
             return finding
-        if kind in E.STRICT_KINDS:
+        if kind in STRICT_KINDS:
             return _check_strict_kind(model, opts)
-        from nlverify.theory.regions.energy_regions import REGION_KINDS
-
-        if kind in REGION_KINDS or kind == "pid_normalized":
+        if _regional(kind):
             return _check_regional(model, opts)
         if kind == "pd_adaptive":
             return _check_tomei(model, opts)
@@ -172,125 +199,74 @@ def check_energy(model: Model, claim: Claim) -> Finding:
                    "use local_exponential_stability, a lyapunov claim with an explicit V, or simulation")
 
 
-def _steps(steps) -> dict:
-    return {s.name: s.as_evidence() for s in steps}
+def _unproven(summary: str, proof: Proof, evidence: dict, hint: str = "") -> Finding:
+    """An inconclusive finding that names the first step that did not hold and why each failed."""
+    return Finding(None, summary, evidence, proof.reason + hint)
 
 
-def _check_energy_kind(model: Model, opts, d_m) -> Finding:
-    proof = prove_energy_gas(model, d_m)
+def _check_energy_kind(model: Model, opts: EnergyOptions) -> Finding:
+    proof = prove_energy_gas(model, cached_bounds(model, ("d_m",))["d_m"].value)
+    ev = proof.evidence
     evidence: dict[str, Any] = {"template": "total energy + shaped potential" + (
         " + filter energy V_c (Prop. 4)" if model.controller.structure.kind == "dirty_derivative" else ""),
-        **proof.evidence, "steps": proof.steps_evidence(), "property": opts["property"],
-        "region": "all states (global)"}
+        **ev, "steps": proof.steps_evidence(), "property": opts.property, "region": "all states (global)"}
     if proof.holds:
-        return Finding(True, f"V = energy + shaped potential: V' = {proof.evidence['V_dot']} (identity), V "
+        return Finding(True, f"V = energy + shaped potential: V' = {ev['V_dot']} (identity), V "
                        "positive definite and radially unbounded, LaSalle => the set-point is GAS"
-                       + (" (hence LAS)" if opts["property"] == "LAS" else ""), evidence)
-    return Finding(None, "the energy function is not proven a certificate: " + proof.failed[0].name, evidence,
-                   proof.reason)
+                       + (" (hence LAS)" if opts.property == "LAS" else ""), evidence)
+    return _unproven("the energy function is not proven a certificate: " + proof.failed[0].name, proof, evidence)
 
 
-def _check_strict_kind(model: Model, opts) -> Finding:
-    from nlverify.interval.boxes import Region
-
-    template = E.strict_template(model)
-    tau, step0 = forces(model)
-    vdot, step1 = time_derivative(model, template, tau)
-    evidence: dict[str, Any] = {"template": "Kelly's strict Lyapunov function: energy + shaped potential + "
-                                "eps q~'D q' + (eps/2) z'Ki^-1 z - z'y~, z = v - u*",
-                                "property": opts["property"], "steps": _steps([step0, step1])}
-    if opts["property"] == "GAS" and model.controller.structure.kind == "pid_saturated":
+def _check_strict_kind(model: Model, opts: EnergyOptions) -> Finding:
+    if opts.property == "GAS" and model.controller.structure.kind == "pid_saturated":
         return _check_nonlinear_pid_gas(model)
-    if opts["property"] == "GAS":
+    evidence: dict[str, Any] = {"template": "Kelly's strict Lyapunov function: energy + shaped potential + "
+                                "eps q~'D q' + (eps/2) z'Ki^-1 z - z'y~, z = v - u*", "property": opts.property}
+    if opts.property == "GAS":
+        derivative = kelly_derivative(model)
+        evidence["steps"] = derivative.steps_evidence()
         return Finding(None, "GAS is not claimed for PID: Proposition 5 is semiglobal (far from the set-point the "
                        "cross term's Coriolis and gravity parts can make V' indefinite)", evidence,
                        "claim property = \"LAS\" with a region; the certificate then states its region of attraction")
-    if not (step0.holds and step1.holds):
+    search = search_strict(model, opts.epsilon, None if opts.region is None else [opts.region], opts.max_boxes,
+                           opts.max_operations, opts.max_candidates)
+    if not search.derivative.formed:
+        evidence["steps"] = search.derivative.steps_evidence()
         return Finding(None, "the derivative of the template could not be formed exactly", evidence,
-                       "; ".join(s.detail for s in (step0, step1) if not s.holds))
-    e_vars, sub = strict_las.error_coordinates(model)
-    f = sp.expand(-vdot).xreplace(sub)
-    W = model.numeric(template.W).xreplace(sub)
-    regions = [opts["region"]] if opts["region"] is not None else [Region("ball", (r,)) for r in DEFAULT_BALLS]
-    el, q_d = model.plant.structure, model.controller.structure.q_d
-    names = [format_expr(s - model.numeric(d)) for s, d in zip(el.q, q_d)] + [s.name for s in el.dq]
-    tried: list[dict] = []
-    attempts = 0
-    kind = model.controller.structure.kind
-    for region in regions:
-        vdot_here = vdot
-        if kind == "pid_saturated":
-            inside, why = strict_search.linear_zone(model, region)
-            if not inside:
-                tried.append({"region": region.describe(names), "epsilon": None, "note": why})
-                continue
-            evidence["linear_zone"] = why
-            vdot_here = vdot.replace(sat, lambda arg: arg)
-            f = sp.expand(-vdot_here).xreplace(sub)
-        if opts["epsilon"] is not None:
-            candidates = [sp.Rational(opts["epsilon"])]
-        else:
-            candidates = strict_search.epsilon_candidates(f, W, e_vars, region, count=2)
-        if not candidates:
-            tried.append({"region": region.describe(names), "epsilon": None,
-                          "note": "no epsilon in [1e-3, 100] makes W and -V' positive definite at the set-point"})
-            continue
-        for eps in candidates:
-            if attempts >= opts["max_candidates"]:
-                tried.append({"region": region.describe(names), "epsilon": str(eps),
-                              "note": f"not tried: max_candidates = {opts['max_candidates']} proofs were attempted"})
-                continue
-            attempts += 1
-            proof = strict_las.prove_strict(model, template, eps, region, vdot_here,
-                                   Budget(opts["max_boxes"], opts["max_operations"]), names)
-            tried.append({"epsilon": str(eps), "region": region.describe(names), "holds": proof.holds,
-                          "boxes": proof.boxes, "steps": _steps(proof.steps)})
-            if proof.holds:
-                evidence.update({"epsilon": str(eps), "V": format_expr(template.V.xreplace({E.EPS: eps})),
-                                 "parts": E.template_text(model, template, eps),
-                                 "V_dot": format_expr(vdot_here.xreplace({E.EPS: eps})),
-                                 "region": region.describe(names), "error_coordinates": names,
-                                 "level": proof.level, "boxes": proof.boxes, "steps": _steps(proof.steps),
-                                 "region_of_attraction": f"the component of V <= {proof.level:.6g} containing "
-                                 f"the equilibrium (inside {region.describe(names)})",
-                                 "tried": tried})
-                return Finding(True, f"Kelly's strict function with eps = {eps}: -V' > 0 on "
-                               f"{region.describe(names)} (interval arithmetic) and {{V <= {proof.level:.4g}}} "
-                               "inside it => LAS with that region of attraction", evidence)
-    evidence["tried"] = tried
+                       "; ".join(s.detail for s in search.derivative.steps if not s.holds))
+    evidence.update(search.evidence(model))
+    win = search.winner
+    if win is not None:
+        return Finding(True, f"Kelly's strict function with eps = {win.epsilon}: -V' > 0 on {win.region} (interval "
+                       f"arithmetic) and {{V <= {win.proof.level:.4g}}} inside it => LAS with that region of attraction",
+                       evidence)
     return Finding(None, "the strict energy certificate could not be completed", evidence,
-                   "tried " + "; ".join(f"eps = {t['epsilon']} on {t['region']}" + (f" ({t['note']})" if t.get("note") else "")
-                                        for t in tried)
-                   + " (try a smaller region, or fix epsilon)")
+                   search.reason + " (try a smaller region, or fix epsilon)")
 
 
 _PROPOSITION = {"pd_observer": "Proposition 8", "pi2d": "Proposition 7",
-               "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65)",
-               "pid_saturated": "Proposition 6 (Arimoto's saturated PID, Eqs. (66)-(67))"}
+                "pid_normalized": "Kelly's normalized PID, Eqs. (64)-(65)",
+                "pid_saturated": "Proposition 6 (Arimoto's saturated PID, Eqs. (66)-(67))"}
 
 
-def _check_regional(model: Model, opts) -> Finding:
+def _check_regional(model: Model, opts: EnergyOptions) -> Finding:
     """pd_observer (Prop. 8) and pi2d (Prop. 7): the quadratic V of the linearization, proven on a
     region (LAS) or on an annulus with bounded inputs (UUB)."""
-    from nlverify.interval.boxes import Region
-    from nlverify.theory.regions import energy_regions as R
-
     kind = model.controller.structure.kind
     prop = _PROPOSITION[kind]
     template = ("quadratic V = x'Px of the linearization (P rational, exact LDL'); no closed-form energy + cross-term "
                 "template is derived for this loop (the observer / filter state enters through Kd and does not "
                 "cancel against the kinetic energy as the PID integrator does)")
-    evidence: dict[str, Any] = {"template": template, "property": opts["property"], "proposition": prop}
-    if opts["property"] == "GAS" and kind == "pid_normalized":
+    evidence: dict[str, Any] = {"template": template, "property": opts.property, "proposition": prop}
+    if opts.property == "GAS" and kind == "pid_normalized":
         return _check_nonlinear_pid_gas(model)
-    if opts["property"] == "GAS":
+    if opts.property == "GAS":
         return Finding(None, f"GAS is not claimed for {kind}: {prop} is semiglobal (the gains depend on the initial "
                        "conditions) and the Coriolis terms defeat a global quadratic bound", evidence,
                        'claim property = "LAS" with a region' + (', or "UUB"' if kind == "pd_observer" else ""))
-    if opts["property"] == "UUB":
-        proof = R.prove_uub(model, opts["initial_ball"], opts["drop_compensation"],
-                            Budget(opts["max_boxes"], opts["max_operations"]))
-        evidence.update({"steps": _steps(proof.steps), **proof.evidence})
+    if opts.property == "UUB":
+        proof = energy_regions.prove_uub(model, opts.initial_ball, opts.drop_compensation, opts.budget())
+        evidence.update({"steps": {s.name: s.as_evidence() for s in proof.steps}, **proof.evidence})
         if not proof.holds:
             failed = [s for s in proof.steps if s.holds is not True]
             return Finding(None, "uniform ultimate boundedness could not be proven", evidence,
@@ -299,24 +275,22 @@ def _check_regional(model: Model, opts) -> Finding:
         box = proof.evidence.get("ultimate_box", "")
         summary = (f"uniformly ultimately bounded: every trajectory from |x(0)| <= {proof.initial_radius:g} enters "
                    f"|x| <= eta = {proof.eta:.4g} ({box}) and stays (V' < 0 on an annulus, interval arithmetic)")
-        if opts["eta_at_most"] is not None and not proof.eta <= opts["eta_at_most"]:
+        if opts.eta_at_most is not None and not proof.eta <= opts.eta_at_most:
             return Finding(None, f"the proven ultimate bound eta = {proof.eta:.4g} exceeds the claimed "
-                           f"{opts['eta_at_most']:g}", evidence,
+                           f"{opts.eta_at_most:g}", evidence,
                            "the true ultimate bound may be smaller: the quadratic V is conservative")
         return Finding(True, summary, evidence)
-    region = opts["region"] or Region("ball", (0.2,))
-    if opts["region"] is None:
+    region = opts.region or Region("ball", (0.2,))
+    if opts.region is None:
         evidence["note"] = "no region given: the default ball of radius 0.2 in x"
     if kind == "pid_normalized":
-        from nlverify.theory.regions.normalized_pid import prove_normalized_pid
-
         evidence["template"] = ("quadratic V = e'Pe of the linearization; the normalization y~/(1 + |y~|) is not C^2 "
                                 "at 0, so -V' is bounded below by a smooth g (its remainder is at most "
                                 "|eps Ki| |y~|^2) and g > 0 is proven (see theory/regions/normalized_pid.py)")
-        proof = prove_normalized_pid(model, region, Budget(opts["max_boxes"], opts["max_operations"]))
+        proof = prove_normalized_pid(model, region, opts.budget())
     else:
-        proof = R.prove_regional(model, region, Budget(opts["max_boxes"], opts["max_operations"]))
-    evidence.update({"steps": _steps(proof.steps), **proof.evidence})
+        proof = energy_regions.prove_regional(model, region, opts.budget())
+    evidence.update({"steps": {s.name: s.as_evidence() for s in proof.steps}, **proof.evidence})
     if not proof.holds:
         failed = [s for s in proof.steps if s.holds is not True]
         too_big = any("operations (limit" in (s.detail or "") for s in failed)
@@ -332,52 +306,42 @@ def _check_regional(model: Model, opts) -> Finding:
 def _check_nonlinear_pid_gas(model: Model) -> Finding:
     """Kelly's normalized / Arimoto's saturated PID, GAS: the explicit Lyapunov functions of
     theory.energy.global_pid."""
-    from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.energy.global_pid import BOUND_NAMES, prove_gas
-
     kind = model.controller.structure.kind
-    bounds = cached_bounds(model, BOUND_NAMES)
-    proof = prove_gas(model, bounds)
+    bounds = cached_bounds(model, global_pid.BOUND_NAMES)
+    proof = global_pid.prove_gas(model, bounds)
     h, who = ("sat(q~)", "Arimoto") if kind == "pid_saturated" else ("q~/(1 + |q~|)", "Kelly")
     evidence: dict[str, Any] = {
         "template": f"{who}'s Lyapunov function: energy + shaped potential + delta h'D q' + (1/2t) zeta'Ki^-1 zeta, "
                     f"h = {h}, zeta = v - t Ki q~ - g(q_d), t = eps/delta" + (" (eps = 1)" if kind == "pid_saturated" else ""),
-        "property": "GAS", "proposition": _PROPOSITION[kind], "steps": _steps(proof.steps),
-        "bounds": {b: bounds[b].as_evidence() for b in BOUND_NAMES}, **proof.evidence}
+        "property": "GAS", "proposition": _PROPOSITION[kind], "steps": proof.steps_evidence(),
+        "bounds": {b: bounds[b].as_evidence() for b in global_pid.BOUND_NAMES}, **proof.evidence}
     if proof.holds:
         return Finding(True, f"globally asymptotically stable: with t = {proof.evidence['t']} (delta = "
                        f"{proof.evidence['delta']}) the conditions on mu, alpha and the cross term hold exactly with "
                        "the sound d_m, d_M, k_c, k_g; the V' identity is proven on the loop; V radially unbounded, "
                        "V' <= -W(q~, q') and LaSalle", evidence)
-    failed = [s for s in proof.steps if s.holds is not True]
     smaller = "a smaller Ki" if kind == "pid_saturated" else "a smaller eps"
-    return Finding(None, f"GAS is not proven by {who}'s Lyapunov function: " + failed[0].name,
-                   evidence, "; ".join(f"{s.name}: {s.detail}" for s in failed)
-                   + f" ({smaller}, a larger Kd, or Kp further above k_g widens the conditions; "
-                   "LAS on a region may still be claimed)")
+    return _unproven(f"GAS is not proven by {who}'s Lyapunov function: " + proof.failed[0].name, proof, evidence,
+                     f" ({smaller}, a larger Kd, or Kp further above k_g widens the conditions; "
+                     "LAS on a region may still be claimed)")
 
 
-def _check_tomei(model: Model, opts) -> Finding:
+def _check_tomei(model: Model, opts: EnergyOptions) -> Finding:
     """Tomei's adaptive PD: his Lyapunov function (theory.energy.adaptive_pd)."""
-    from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.energy.adaptive_pd import BOUND_NAMES, prove_tomei
-
-    bounds = cached_bounds(model, BOUND_NAMES)
-    prop = opts["property"]
-    proof = prove_tomei(model, bounds, prop)
+    bounds = cached_bounds(model, adaptive_pd.BOUND_NAMES)
+    proof = adaptive_pd.prove_tomei(model, bounds, opts.property)
     evidence: dict[str, Any] = {
         "template": "Tomei's Lyapunov function: gamma (kinetic energy + 1/2 q~'Kp q~) + h'D q' + 1/2 |theta_hat - "
                     "theta|^2, h = 2 q~/(1 + 2 |q~|^2)",
-        "property": prop, "proposition": "Tomei's adaptive PD, Eqs. (60)-(61)", "steps": _steps(proof.steps),
-        "bounds": {b: bounds[b].as_evidence() for b in BOUND_NAMES}, **proof.evidence}
+        "property": opts.property, "proposition": "Tomei's adaptive PD, Eqs. (60)-(61)",
+        "steps": proof.steps_evidence(),
+        "bounds": {b: bounds[b].as_evidence() for b in adaptive_pd.BOUND_NAMES}, **proof.evidence}
     if proof.holds:
         what = ("the set-point (q_d, 0, theta) is globally asymptotically stable (Phi(q_d) has full column rank)"
-                if prop == "GAS" else "q~ -> 0 and q' -> 0 from every initial state, theta_hat bounded")
+                if opts.property == "GAS" else "q~ -> 0 and q' -> 0 from every initial state, theta_hat bounded")
         return Finding(True, f"{what}: gamma > gamma* (exact, sound bounds), the V' identity is proven on the loop, "
                        "V radially unbounded, V' <= -W(q~, q') and LaSalle", evidence)
-    failed = [s for s in proof.steps if s.holds is not True]
-    return Finding(None, "Tomei's Lyapunov function does not prove the claim: " + failed[0].name, evidence,
-                   "; ".join(f"{s.name}: {s.detail}" for s in failed))
+    return _unproven("Tomei's Lyapunov function does not prove the claim: " + proof.failed[0].name, proof, evidence)
 
 
 register(ClaimKind(

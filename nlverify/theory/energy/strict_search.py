@@ -1,24 +1,126 @@
-"""Kelly's strict function for PID (Prop. 5): the candidate ε, and the linear zone of Arimoto's sat.
+"""Kelly's strict function for PID (Prop. 5): choose ε and the region, then prove LAS (``strict_las``).
 
-``epsilon_candidates`` ranks ε by a float proxy of the decay rate (a hint: ``strict_las`` proves);
-``linear_zone`` says whether a region keeps ỹ where sat(ỹ) = ỹ, so that a saturated loop is the
-PID loop there.
+The search: for each region (the claim's, or the balls ``DEFAULT_BALLS`` in e = (q̃, q')), the
+candidate ε are ranked by a float proxy of the decay rate (``epsilon_candidates``) and proven one
+by one until one holds or ``max_candidates`` proofs were attempted; each proof has its own work
+budget (``max_boxes`` boxes, ``max_operations`` interval operations), so the answer depends on
+the spec alone. For Arimoto's saturated PID the region must keep ỹ in sat's linear zone, where
+the loop is the PID loop (``linear_zone``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 import sympy as sp
 
+from nlverify.budget import Budget
 from nlverify.exact import rounding
 from nlverify.interval.boxes import Region
 from nlverify.model.system import Model
-from nlverify.theory.energy.templates import EPS
+from nlverify.proof import Step
+from nlverify.symbols.parse import sat
+from nlverify.symbols.printer import format_expr
+from nlverify.theory.energy.derivative import forces, time_derivative
+from nlverify.theory.energy.strict_las import StrictProof, error_coordinates, prove_strict
+from nlverify.theory.energy.templates import EPS, Template, strict_template, template_text
 
-__all__ = ["DEFAULT_BALLS", "epsilon_candidates", "linear_zone"]
+__all__ = ["DEFAULT_BALLS", "KellyDerivative", "Attempt", "StrictSearch", "kelly_derivative", "epsilon_candidates",
+           "linear_zone", "search_strict"]
 
 #: Radii of the balls in e = (q̃, q') tried when the claim states no region, largest first.
 DEFAULT_BALLS = (0.5, 0.2, 0.1)
+#: Candidate ε per region, best ranked first.
+CANDIDATES_PER_REGION = 2
+
+
+@dataclass(frozen=True)
+class KellyDerivative:
+    """Kelly's template and its V' along the loop, with the two steps that form V' exactly."""
+
+    template: Template
+    vdot: sp.Expr
+    steps: tuple[Step, Step]
+
+    @property
+    def formed(self) -> bool:
+        return all(s.holds for s in self.steps)
+
+    def steps_evidence(self) -> dict:
+        return {s.name: s.as_evidence() for s in self.steps}
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One (ε, region) pair: proven (``proof``) or skipped (``note`` says why)."""
+
+    region: str
+    epsilon: sp.Rational | None
+    note: str | None = None
+    proof: StrictProof | None = None
+
+    def as_evidence(self) -> dict:
+        if self.proof is None:
+            return {"region": self.region, "epsilon": None if self.epsilon is None else str(self.epsilon),
+                    "note": self.note}
+        return {"epsilon": str(self.epsilon), "region": self.region, "holds": self.proof.holds,
+                "boxes": self.proof.boxes, "steps": {s.name: s.as_evidence() for s in self.proof.steps}}
+
+    def describe(self) -> str:
+        return f"eps = {self.epsilon} on {self.region}" + (f" ({self.note})" if self.note else "")
+
+
+@dataclass(frozen=True)
+class StrictSearch:
+    """What the search established: the attempts in order, and the one that holds (if any).
+
+    ``vdot`` is the V' the winner was proven for (sat(ỹ) = ỹ in the linear zone), ``names`` the
+    error coordinates as the spec writes them, ``linear_zone`` why a saturated loop's region
+    keeps sat linear."""
+
+    derivative: KellyDerivative
+    attempts: tuple[Attempt, ...]
+    names: tuple[str, ...]
+    linear_zone: str | None = None
+    winner: Attempt | None = None
+    vdot: sp.Expr | None = None
+
+    @property
+    def holds(self) -> bool | None:
+        return True if self.winner is not None else None
+
+    @property
+    def reason(self) -> str:
+        return "tried " + "; ".join(a.describe() for a in self.attempts)
+
+    def evidence(self, model: Model) -> dict:
+        """The proof's evidence: the winner's V, V', region and level, then every attempt."""
+        out: dict = {"steps": self.derivative.steps_evidence()}
+        if self.linear_zone is not None:
+            out["linear_zone"] = self.linear_zone
+        win = self.winner
+        if win is not None:
+            template, eps, proof = self.derivative.template, win.epsilon, win.proof
+            out.update({"epsilon": str(eps), "V": format_expr(template.V.xreplace({EPS: eps})),
+                        "parts": template_text(model, template, eps),
+                        "V_dot": format_expr(self.vdot.xreplace({EPS: eps})),
+                        "region": win.region, "error_coordinates": list(self.names),
+                        "level": proof.level, "boxes": proof.boxes,
+                        "steps": {s.name: s.as_evidence() for s in proof.steps},
+                        "region_of_attraction": f"the component of V <= {proof.level:.6g} containing "
+                                                f"the equilibrium (inside {win.region})"})
+        out["tried"] = [a.as_evidence() for a in self.attempts]
+        return out
+
+
+def kelly_derivative(model: Model) -> KellyDerivative:
+    """Kelly's strict template (``EPS`` free) and V' along the loop."""
+    template = strict_template(model)
+    tau, step0 = forces(model)
+    vdot, step1 = time_derivative(model, template, tau)
+    return KellyDerivative(template, vdot, (step0, step1))
 
 
 def epsilon_candidates(minus_vdot: sp.Expr, W: sp.Expr, e_vars, region: Region, count: int = 3,
@@ -77,3 +179,53 @@ def linear_zone(model: Model, region: Region) -> tuple[bool, str]:
         return True, f"the region keeps |y~_i| <= {float(worst):g} <= 1, where sat(y~) = y~: the loop is the PID loop there"
     return False, (f"the region allows |y~_i| up to {float(worst):g} > 1, outside sat's linear zone "
                    "(the global saturated function of Arimoto is not implemented)")
+
+def search_strict(model: Model, epsilon: sp.Rational | None, regions: Sequence[Region] | None, max_boxes: int,
+                  max_operations: int, max_candidates: int) -> StrictSearch:
+    """LAS by Kelly's strict function: the first (ε, region) whose proof holds.
+
+    ``epsilon`` fixes ε (None: ranked candidates); ``regions`` None means ``DEFAULT_BALLS``;
+    ``max_candidates`` bounds the proofs attempted over all regions, each with a budget of
+    ``max_boxes`` boxes and ``max_operations`` interval operations."""
+    derivative = kelly_derivative(model)
+    template, vdot = derivative.template, derivative.vdot
+    el, q_d = model.plant.structure, model.controller.structure.q_d
+    names = tuple([format_expr(s - model.numeric(d)) for s, d in zip(el.q, q_d)] + [s.name for s in el.dq])
+    if not derivative.formed:
+        return StrictSearch(derivative, (), names)
+    e_vars, sub = error_coordinates(model)
+    f = sp.expand(-vdot).xreplace(sub)
+    W = model.numeric(template.W).xreplace(sub)
+    saturated = model.controller.structure.kind == "pid_saturated"
+    regions = list(regions) if regions is not None else [Region("ball", (r,)) for r in DEFAULT_BALLS]
+    attempts: list[Attempt] = []
+    zone = None
+    proofs = 0
+    for region in regions:
+        where = region.describe(names)
+        vdot_here = vdot
+        if saturated:
+            inside, why = linear_zone(model, region)
+            if not inside:
+                attempts.append(Attempt(where, None, why))
+                continue
+            zone = why
+            vdot_here = vdot.replace(sat, lambda arg: arg)
+            f = sp.expand(-vdot_here).xreplace(sub)
+        candidates = ([epsilon] if epsilon is not None
+                      else epsilon_candidates(f, W, e_vars, region, count=CANDIDATES_PER_REGION))
+        if not candidates:
+            attempts.append(Attempt(where, None, "no epsilon in [1e-3, 100] makes W and -V' positive definite at "
+                                    "the set-point"))
+            continue
+        for eps in candidates:
+            if proofs >= max_candidates:
+                attempts.append(Attempt(where, eps, f"not tried: max_candidates = {max_candidates} proofs were "
+                                        "attempted"))
+                continue
+            proofs += 1
+            proof = prove_strict(model, template, eps, region, vdot_here, Budget(max_boxes, max_operations), names)
+            attempts.append(Attempt(where, eps, proof=proof))
+            if proof.holds:
+                return StrictSearch(derivative, tuple(attempts), names, zone, attempts[-1], vdot_here)
+    return StrictSearch(derivative, tuple(attempts), names, zone)
