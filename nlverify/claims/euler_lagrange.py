@@ -12,19 +12,27 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import sympy as sp
+from flint import arb
 
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.spec.loader import Claim
 from nlverify.claims.registry import ClaimKind, Finding, register
+from nlverify.interval.balls import ArbEvaluator, Unsupported
+from nlverify.model.el_control import ELControl
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
+from nlverify.spec.loader import Claim
+from nlverify.spec.reader import Names, TableReader
 from nlverify.symbols.names import as_sympy
-from nlverify.spec.reader import TableReader
-from nlverify.theory.euler_lagrange.bounds import Bound, el_bounds
-from nlverify.theory.euler_lagrange.structure import structure_checks
+from nlverify.theory.euler_lagrange.bounds import Bound, Unbounded, configuration_domain, el_bounds
+from nlverify.theory.euler_lagrange.structure import (Check, check_positive_definite, free_el_hypotheses,
+                                                      structure_checks)
+from nlverify.theory.gains.checks import plant_hypotheses
+from nlverify.theory.gains.conditions import evaluate_gain_conditions
+from nlverify.theory.passivity.storage import affine_passivity, el_passivity, lti_passivity, nonnegative
 
 _BOUND_NAMES = ("d_m", "d_M", "k_c", "k_g", "k_v")
 _CACHE: dict[tuple, Bound] = {}
@@ -146,9 +154,6 @@ register(ClaimKind(
 def check_gain_conditions(model: Model, claim: Claim) -> Finding:
     if (refused := refuse_time_varying(model, "the proposition's gain conditions (set-point regulation)")) is not None:
         return refused
-    from nlverify.model.el_control import ELControl
-    from nlverify.theory.gains.conditions import evaluate_gain_conditions
-
     if model.controller is None or not isinstance(model.controller.structure, ELControl):
         return Finding(None, "gain_conditions needs one of the article's EL controller kinds", {},
                        "use controller kind pid, pid_saturated, pid_normalized, pi2d, dirty_derivative, "
@@ -160,9 +165,8 @@ def check_gain_conditions(model: Model, claim: Claim) -> Finding:
         return cached_bounds(model, names)
 
     report = evaluate_gain_conditions(model, bounds_for)
-    from dataclasses import replace
-
-    report = replace(report, conditions=_plant_hypotheses(model) + report.conditions)
+    hypotheses = plant_hypotheses(model, cached_bounds(model, ("d_m",))["d_m"])
+    report = replace(report, conditions=hypotheses + report.conditions)
     evidence: dict[str, Any] = {"proposition": report.proposition, "conclusion": report.conclusion,
                                 "conditions": {c.name: c.as_evidence() for c in report.conditions}}
     failed = [c for c in report.conditions if c.holds is False]
@@ -196,31 +200,6 @@ def check_gain_conditions(model: Model, claim: Claim) -> Finding:
                    f"=> {report.conclusion}{extra}", evidence)
 
 
-def _plant_hypotheses(model: Model) -> tuple:
-    """What every proposition assumes of the plant itself: an EL system with D(q) > 0 and
-    passive dissipation (R's symmetric part PSD, friction power >= 0). Without these a
-    'negative damping' R = -5 or an inertia [[-1]] passed the PD + gravity conditions (GAS)
-    for loops that are unstable. Computed torque cancels R and F exactly, so only D counts there."""
-    from nlverify.theory.euler_lagrange.structure import check_positive_definite
-    from nlverify.theory.gains.conditions import Condition
-    from nlverify.theory.passivity.storage import exact_psd, nonnegative
-
-    el = _el(model)
-    pd = check_positive_definite(el, model.numeric, cached_bounds(model, ("d_m",))["d_m"])
-    out = [Condition("D(q) > 0 for all q", pd.holds, pd.detail, role="hypothesis")]
-    if model.controller.structure.kind != "computed_torque":
-        R = sp.Matrix(model.numeric(sp.Matrix(el.R)))
-        psd = exact_psd((R + R.T) / 2)
-        friction = model.numeric((sp.Matrix(el.dq).T * sp.Matrix(el.F))[0, 0])
-        f_ok = nonnegative(friction)
-        holds = True if (psd and f_ok) else (False if psd is False else None)
-        detail = ("dissipation is passive: R's symmetric part PSD (exact), friction power >= 0" if holds else
-                  "R's symmetric part is not PSD: the plant generates energy" if holds is False else
-                  "could not show that R's symmetric part is PSD and the friction power is >= 0")
-        out.append(Condition("passive dissipation (R + R' >= 0, dq'F >= 0)", holds, detail, role="hypothesis"))
-    return tuple(out)
-
-
 def _explicit_text(condition) -> str:
     ev = condition.evidence
     if "star_bound" in ev:
@@ -250,8 +229,6 @@ register(ClaimKind(
 
 # -- passive ------------------------------------------------------------------------------------
 def read_passive_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
-    from nlverify.spec.reader import Names
-
     prop = reader.string("property", "passive", choices=["passive", "osp", "isp"])
     delta = reader.number("delta", None, positive=True)
     storage = None
@@ -271,8 +248,6 @@ def read_passive_options(reader: TableReader, model: Model) -> Mapping[str, Any]
 
 
 def check_passive(model: Model, claim: Claim) -> Finding:
-    from nlverify.theory.passivity.storage import affine_passivity, el_passivity, lti_passivity
-
     prop, delta = claim.options["property"], claim.options["delta"]
     kind = model.plant.kind
     if kind == "euler_lagrange":
@@ -300,10 +275,6 @@ def _inertia_positive_everywhere(model: Model):
     """D(q) > 0 for ALL q, as a dynamic conclusion needs it: plant.ranges do not confine the
     motion, so with ranges declared the bound is recomputed without them (one period, or
     undecided for a non-periodic coordinate); D = 1 - q^2 with q in [-1/2, 1/2] passed before."""
-    from dataclasses import replace
-
-    from nlverify.theory.euler_lagrange.structure import check_positive_definite
-
     el = _el(model)
     if el.ranges:
         return check_positive_definite(replace(el, ranges={}), model.numeric)
@@ -317,18 +288,8 @@ def _storage_bounded_below(model: Model, storage) -> tuple[bool | None, str]:
     EL: H = 1/2 q'^T D q' + V needs D(q) > 0 (as el_structure decides it) and V bounded below
     (every term >= 0, or a finite arb lower bound over one period / the declared ranges).
     Control-affine: the given H - H(x0) is >= 0 term by term."""
-    from nlverify.theory.passivity.storage import nonnegative
-
     plant = model.plant
     if plant.kind == "euler_lagrange":
-        from dataclasses import replace
-
-        from flint import arb
-
-        from nlverify.interval.balls import ArbEvaluator
-        from nlverify.theory.euler_lagrange.bounds import Unbounded, configuration_domain
-        from nlverify.interval.balls import Unsupported
-
         el = _el(model)
         pd = _inertia_positive_everywhere(model)
         if pd.holds is not True:
@@ -370,8 +331,6 @@ register(ClaimKind(
 
 # -- free_el_stability --------------------------------------------------------------------------
 def check_free_el_stability(model: Model, claim: Claim) -> Finding:
-    from nlverify.theory.euler_lagrange.structure import Check, free_el_hypotheses
-
     el = _el(model)
     q_bar = tuple(model.numeric(e) for e in model.plant.equilibrium[:el.n])
     hyp = free_el_hypotheses(el, model.numeric, q_bar)

@@ -23,10 +23,12 @@ from nlverify.theory.energy.constants import toward_bound
 from nlverify.theory.euler_lagrange.bounds import Bound
 from nlverify.theory.euler_lagrange.bounds import eigenvalue_bound as eigenvalue_bound_over_q
 from nlverify.theory.euler_lagrange.bounds import gradient_jump_reason
+from nlverify.theory.euler_lagrange.structure import check_positive_definite
 from nlverify.theory.gains.condition import Condition
+from nlverify.theory.passivity.storage import exact_psd, nonnegative
 
 __all__ = ["is_diagonal", "float_min_eig", "pd_condition", "scaled_identity_gap", "shaping_condition", "kg_condition",
-           "potential_hessian", "regressor_condition", "computed_torque_exactness"]
+           "potential_hessian", "regressor_condition", "computed_torque_exactness", "plant_hypotheses"]
 
 
 def is_diagonal(M: sp.MatrixBase) -> bool:
@@ -177,3 +179,24 @@ def computed_torque_exactness(model: Model, control: ELControl, el: ELData) -> C
                      "the closed loop reduces to q'' = -Kp (q - q_d) - Kd q' (symbolic)" if ok
                      else "could not reduce the closed loop to the linear error dynamics", role="hypothesis")
 
+
+def plant_hypotheses(model: Model, d_m: Bound) -> tuple[Condition, ...]:
+    """What every proposition assumes of the plant itself: an EL system with D(q) > 0 and
+    passive dissipation (R's symmetric part PSD, friction power >= 0). Without these a
+    'negative damping' R = -5 or an inertia [[-1]] passed the PD + gravity conditions (GAS)
+    for loops that are unstable. Computed torque cancels R and F exactly, so only D counts there.
+    ``d_m`` is the sound lower bound of D(q) that the positivity check may use."""
+    el = model.plant.structure
+    pd = check_positive_definite(el, model.numeric, d_m)
+    out = [Condition("D(q) > 0 for all q", pd.holds, pd.detail, role="hypothesis")]
+    if model.controller.structure.kind != "computed_torque":
+        R = sp.Matrix(model.numeric(sp.Matrix(el.R)))
+        psd = exact_psd((R + R.T) / 2)
+        friction = model.numeric((sp.Matrix(el.dq).T * sp.Matrix(el.F))[0, 0])
+        f_ok = nonnegative(friction)
+        holds = True if (psd and f_ok) else (False if psd is False else None)
+        detail = ("dissipation is passive: R's symmetric part PSD (exact), friction power >= 0" if holds else
+                  "R's symmetric part is not PSD: the plant generates energy" if holds is False else
+                  "could not show that R's symmetric part is PSD and the friction power is >= 0")
+        out.append(Condition("passive dissipation (R + R' >= 0, dq'F >= 0)", holds, detail, role="hypothesis"))
+    return tuple(out)
