@@ -220,7 +220,7 @@ def test_centred_bound_is_sound_on_small_boxes():
     from flint import arb
 
     from nlverify.interval.balls import ArbEvaluator
-    from nlverify.theory.euler_lagrange.bounds import _centred_min_eig_lower
+    from nlverify.interval.matrix import centred_min_eig_lower
 
     from nlverify.pipeline import load_spec
 
@@ -233,7 +233,7 @@ def test_centred_bound_is_sound_on_small_boxes():
     for _ in range(30):
         c2, c3, w = rng.uniform(0, 2 * np.pi), rng.uniform(0, 2 * np.pi), rng.uniform(1e-3, 0.3)
         box = {q2: arb(c2 - w).union(arb(c2 + w)), q3: arb(c3 - w).union(arb(c3 + w))}
-        lower = _centred_min_eig_lower(box, evals, slopes)
+        lower = centred_min_eig_lower(box, evals, slopes)
         pts = np.linspace(-w, w, 9)
         true_min = min(np.linalg.eigvalsh(_three_link_D(c2 + a, c3 + b))[0] for a in pts for b in pts)
         assert lower <= true_min + 1e-12
