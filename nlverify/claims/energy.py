@@ -179,7 +179,8 @@ def check_energy(model: Model, claim: Claim) -> Finding:
             finding = _check_energy_kind(model, opts)
             if opts.region is not None and finding.holds:
                 finding = Finding(finding.holds, finding.summary,
-                                  {**finding.evidence, "note": "the region is not needed: the result is global"})
+                                  {**finding.evidence, "note": "the region is not needed: the result is global"},
+                                  certificates=finding.certificates)
             return finding
         if kind in STRICT_KINDS:
             return _check_strict_kind(model, opts)
@@ -212,7 +213,7 @@ def _check_energy_kind(model: Model, opts: EnergyOptions) -> Finding:
     if proof.holds:
         return Finding(True, f"V = energy + shaped potential: V' = {ev['V_dot']} (identity), V "
                        "positive definite and radially unbounded, LaSalle => the set-point is GAS"
-                       + (" (hence LAS)" if opts.property == "LAS" else ""), evidence)
+                       + (" (hence LAS)" if opts.property == "LAS" else ""), evidence, certificates=proof.certificates)
     return _unproven("the energy function is not proven a certificate: " + proof.failed[0].name, proof, evidence)
 
 
@@ -278,7 +279,7 @@ def _check_regional(model: Model, opts: EnergyOptions) -> Finding:
             return Finding(None, f"the proven ultimate bound eta = {proof.eta:.4g} exceeds the claimed "
                            f"{opts.eta_at_most:g}", evidence,
                            "the true ultimate bound may be smaller: the quadratic V is conservative")
-        return Finding(True, summary, evidence)
+        return Finding(True, summary, evidence, certificates=proof.certificates)
     region = opts.region or Region("ball", (0.2,))
     if opts.region is None:
         evidence["note"] = "no region given: the default ball of radius 0.2 in x"
@@ -299,7 +300,7 @@ def _check_regional(model: Model, opts: EnergyOptions) -> Finding:
                        "; ".join(f"{s.name}: {s.detail}" for s in failed) + hint)
     return Finding(True, f"locally asymptotically stable (the loop of {prop}): quadratic V of the linearization, -V' > 0 "
                    f"on {{V <= {proof.level}}} ⊆ {proof.evidence['region']} (interval arithmetic); "
-                   f"{proof.evidence['ball_inside']}", evidence)
+                   f"{proof.evidence['ball_inside']}", evidence, certificates=proof.certificates)
 
 
 def _check_nonlinear_pid_gas(model: Model) -> Finding:
@@ -318,7 +319,7 @@ def _check_nonlinear_pid_gas(model: Model) -> Finding:
         return Finding(True, f"globally asymptotically stable: with t = {proof.evidence['t']} (delta = "
                        f"{proof.evidence['delta']}) the conditions on mu, alpha and the cross term hold exactly with "
                        "the sound d_m, d_M, k_c, k_g; the V' identity is proven on the loop; V radially unbounded, "
-                       "V' <= -W(q~, q') and LaSalle", evidence)
+                       "V' <= -W(q~, q') and LaSalle", evidence, certificates=proof.certificates)
     smaller = "a smaller Ki" if kind == "pid_saturated" else "a smaller eps"
     return _unproven(f"GAS is not proven by {who}'s Lyapunov function: " + proof.failed[0].name, proof, evidence,
                      f" ({smaller}, a larger Kd, or Kp further above k_g widens the conditions; "
@@ -339,7 +340,7 @@ def _check_tomei(model: Model, opts: EnergyOptions) -> Finding:
         what = ("the set-point (q_d, 0, theta) is globally asymptotically stable (Phi(q_d) has full column rank)"
                 if opts.property == "GAS" else "q~ -> 0 and q' -> 0 from every initial state, theta_hat bounded")
         return Finding(True, f"{what}: gamma > gamma* (exact, sound bounds), the V' identity is proven on the loop, "
-                       "V radially unbounded, V' <= -W(q~, q') and LaSalle", evidence)
+                       "V radially unbounded, V' <= -W(q~, q') and LaSalle", evidence, certificates=proof.certificates)
     return _unproven("Tomei's Lyapunov function does not prove the claim: " + proof.failed[0].name, proof, evidence)
 
 

@@ -30,7 +30,7 @@ from nlverify.proof import Proof, Step
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.energy.constants import bound_values, eigenvalue, toward_bound
 from nlverify.theory.energy.derivative import forces, identically_zero_with_free_atoms, time_derivative
-from nlverify.theory.energy.loop import Loop, numeric_gains, quadratic_form
+from nlverify.theory.energy.loop import Loop, global_certificate, numeric_gains, quadratic_form
 from nlverify.theory.energy.templates import Template
 from nlverify.theory.euler_lagrange.bounds import Bound
 
@@ -176,4 +176,5 @@ def prove_tomei(model: Model, bounds: Mapping[str, Bound], prop: str) -> Proof:
                           "theta + ker Phi(q_d), so the set-point is not an isolated equilibrium; claim "
                           "property = \"convergence\""))
     holds = all(st.holds is True for st in steps)
-    return Proof(True if holds else None, tuple(steps), evidence)
+    certificates = global_certificate(model, template.V, "Tomei's Lyapunov function") if holds else ()
+    return Proof(True if holds else None, tuple(steps), evidence, certificates)

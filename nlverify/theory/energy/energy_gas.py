@@ -18,7 +18,7 @@ from nlverify.model.system import Model
 from nlverify.proof import Proof, Step
 from nlverify.symbols.printer import format_expr
 from nlverify.theory.energy.derivative import forces, identically_zero, time_derivative
-from nlverify.theory.energy.loop import Loop, symmetric_part
+from nlverify.theory.energy.loop import Loop, global_certificate, symmetric_part
 from nlverify.theory.energy.propagation import dissipation_propagation
 from nlverify.theory.energy.templates import Template, energy_template, template_text
 from nlverify.theory.euler_lagrange.bounds import eigenvalue_bound as eigenvalue_bound_over_q
@@ -141,7 +141,9 @@ def prove_energy_gas(model: Model, d_m: float | None) -> Proof:
     steps.append(_lasalle(model, template, tau))
     evidence = {"V": format_expr(template.V), "parts": template_text(model, template),
                 "V_dot": format_expr(template.target), "V_dot_computed": format_expr(vdot)}
-    return Proof(True if all(s.holds is True for s in steps) else None, tuple(steps), evidence)
+    holds = all(s.holds is True for s in steps)
+    certificates = global_certificate(model, template.V, "total energy + shaped potential") if holds else ()
+    return Proof(True if holds else None, tuple(steps), evidence, certificates)
 
 
 def _lasalle(model: Model, template: Template, tau: sp.Matrix) -> Step:

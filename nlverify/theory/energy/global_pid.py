@@ -58,7 +58,7 @@ from nlverify.symbols.printer import format_expr
 from nlverify.theory.energy.constants import bound_values, eigenvalue
 from nlverify.theory.energy.derivative import (forces, identically_zero, identically_zero_with_free_atoms,
                                                time_derivative)
-from nlverify.theory.energy.loop import Loop, quadratic_form, shifted, symmetric_part
+from nlverify.theory.energy.loop import Loop, global_certificate, quadratic_form, shifted, symmetric_part
 from nlverify.theory.energy.templates import Template
 from nlverify.theory.euler_lagrange.bounds import Bound
 
@@ -359,4 +359,5 @@ def prove_gas(model: Model, bounds: Mapping[str, Bound]) -> Proof:
     evidence.update({"t": str(t), "delta": str(delta), "lambda": str(lam), "V": format_expr(model.numeric(tpl.V)),
                      "parts": {k_: format_expr(model.numeric(v)) for k_, v in tpl.parts.items()},
                      "V_dot": format_expr(model.numeric(tpl.target))})
-    return Proof(True if holds else None, tuple(steps), evidence)
+    certificates = global_certificate(model, tpl.V, "Lyapunov function with the normalized / saturated cross term")
+    return Proof(True if holds else None, tuple(steps), evidence, certificates if holds else ())

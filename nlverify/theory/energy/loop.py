@@ -12,8 +12,20 @@ import sympy as sp
 from nlverify.model.el_control import ELControl
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Model
+from nlverify.proof import Certificate, Decrease
 
-__all__ = ["Loop", "symmetric_part", "quadratic_form", "shifted", "numeric_gains"]
+__all__ = ["Loop", "symmetric_part", "quadratic_form", "shifted", "numeric_gains", "global_certificate"]
+
+
+def global_certificate(model: Model, V: sp.Expr, method: str) -> tuple[Certificate, ...]:
+    """A proven V with V' <= 0 along every solution, as the typed certificate the simulation
+    cross-check receives (V over the loop's states, parameters at their values); () when V
+    still has a symbol that is not a state (nothing sound to hand on)."""
+    states = tuple(model.closed_loop.states)
+    V = model.numeric(V)
+    if not V.free_symbols <= set(states):
+        return ()
+    return (Certificate(V, states, Decrease.GLOBAL, method=method),)
 
 
 class Loop:
