@@ -1,8 +1,16 @@
-"""Shared fixtures of the test suite."""
+"""Shared fixtures of the test suite: spec files in a temporary folder, one claim checked
+in-process, the command line run as CI runs it, and the work probes that replace stopwatches."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture
@@ -26,3 +34,49 @@ def constant_bits(monkeypatch):
     monkeypatch.setattr(libelefun, "pi_fixed", recording(libelefun.pi_fixed))
     monkeypatch.setattr(libelefun, "ln2_fixed", recording(libelefun.ln2_fixed))
     return asked
+
+
+@pytest.fixture
+def write_spec(tmp_path):
+    """Write a spec's text (dedented; bytes as they are) to ``tmp_path / name``; returns the path."""
+
+    def write(text, name: str = "spec.toml") -> Path:
+        path = tmp_path / name
+        if isinstance(text, bytes):
+            path.write_bytes(text)
+        else:
+            path.write_text(textwrap.dedent(text), encoding="utf-8")
+        return path
+
+    return write
+
+
+@pytest.fixture
+def check_claim():
+    """The engine's ``Finding`` for one claim of a spec (a loaded ``Spec`` or a path), in-process:
+    the claim with ``claim_id``, or the first; ``kind`` overrides which kind's engine checks it."""
+    from nlverify.claims.registry import lookup
+    from nlverify.pipeline import load_spec
+    from nlverify.spec.loader import Spec
+
+    def check(spec, claim_id: str | None = None, kind: str | None = None):
+        if not isinstance(spec, Spec):
+            spec = load_spec(spec)
+        claim = spec.claims[0] if claim_id is None else next(c for c in spec.claims if c.id == claim_id)
+        return lookup(kind or claim.kind).check(spec.model, claim)
+
+    return check
+
+
+@pytest.fixture
+def cli():
+    """Run ``python -m nlverify ARGS`` (from the repository root by default), as CI does; no output
+    may ever hold a Python traceback."""
+
+    def run(*args, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+        proc = subprocess.run([sys.executable, "-m", "nlverify", *map(str, args)], cwd=cwd,
+                              capture_output=True, text=True)
+        assert "Traceback" not in proc.stdout + proc.stderr, proc.stdout + proc.stderr
+        return proc
+
+    return run

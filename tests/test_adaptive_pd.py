@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from nlverify.claims.registry import lookup
-from nlverify.pipeline import load_spec
 
 import hand_pelican as hp
 
@@ -14,19 +12,9 @@ SPEC = "specs/pelican-pd-adaptive.toml"
 REGRESSOR = 'regressor = [["g0*sin(q1)", "g0*sin(q1 + q2)"], [0, "g0*sin(q1 + q2)"]]'
 
 
-def _check(claim_id, text=None, tmp_path=None):
-    path = SPEC
-    if text is not None:
-        path = tmp_path / "spec.toml"
-        path.write_text(text)
-    spec = load_spec(path)
-    claim = next(c for c in spec.claims if c.id == claim_id)
-    return lookup(claim.kind).check(spec.model, claim)
-
-
-def test_shipped_claims_pass():
-    assert _check("converges").holds is True
-    assert _check("global").holds is True
+def test_shipped_claims_pass(check_claim):
+    assert check_claim(SPEC, "converges").holds is True
+    assert check_claim(SPEC, "global").holds is True
 
 
 def test_tomei_function_decreases_along_the_hand_coded_loop():
@@ -58,24 +46,24 @@ def test_tomei_function_decreases_along_the_hand_coded_loop():
         assert vdot < 0, (e, dq, th_err, vdot)
 
 
-def test_rank_deficient_regressor_at_q_d_converges_but_gas_is_not_claimed(tmp_path):
+def test_rank_deficient_regressor_at_q_d_converges_but_gas_is_not_claimed(check_claim, write_spec):
     # q1d + q2d = 0: Phi(q_d) = [[g0 sin(q1d), 0], [0, 0]] has rank 1, theta_hat can settle anywhere
     # on theta + ker Phi(q_d) (a line of equilibria): convergence of q~, q' holds, GAS does not
     text = open(SPEC).read().replace("q_d = [0.785, 1.571]", "q_d = [0.785, -0.785]")
-    assert _check("converges", text, tmp_path).holds is True
-    f = _check("global", text, tmp_path)
+    assert check_claim(write_spec(text), "converges").holds is True
+    f = check_claim(write_spec(text), "global")
     assert f.holds is None and "rank" in f.reason
 
 
-def test_a_regressor_that_is_wrong_away_from_q_d_never_passes(tmp_path):
+def test_a_regressor_that_is_wrong_away_from_q_d_never_passes(check_claim, write_spec):
     # Phi theta = g at q_d (so q_d is still an equilibrium) but not elsewhere: the V' identity fails
     text = open(SPEC).read().replace(REGRESSOR, REGRESSOR.replace('"g0*sin(q1)"', '"g0*sin(q1) + (q1 - 0.785)**2"'))
     assert text != open(SPEC).read()
-    f = _check("converges", text, tmp_path)
+    f = check_claim(write_spec(text), "converges")
     assert f.holds is None and "identity" in f.summary
 
 
-def test_gamma_below_gamma_star_never_passes(tmp_path):
+def test_gamma_below_gamma_star_never_passes(check_claim, write_spec):
     text = open(SPEC).read().replace("gamma = 2", "gamma = 0.5")  # gamma* is about 1.27 (and above 1.2)
-    f = _check("converges", text, tmp_path)
+    f = check_claim(write_spec(text), "converges")
     assert f.holds is None and "gamma" in f.summary

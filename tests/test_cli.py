@@ -16,13 +16,6 @@ OBSERVER = ROOT / "specs" / "lti-observer.toml"
 STATUSES = {"pass", "fail", "inconclusive", "error"}
 
 
-def run(*args, cwd=ROOT):
-    proc = subprocess.run([sys.executable, "-m", "nlverify", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
-    assert "Traceback" not in proc.stdout + proc.stderr, proc.stdout + proc.stderr
-    return proc
-
-
 FAILING = """\
 [design]
 name = "saddle"
@@ -76,32 +69,32 @@ def specs(tmp_path):
     return paths
 
 
-def test_all_pass_is_exit_0_with_a_table():
-    proc = run("check", OBSERVER)
+def test_all_pass_is_exit_0_with_a_table(cli):
+    proc = cli("check", OBSERVER)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "separation_principle" in proc.stdout and "pass" in proc.stdout
     assert proc.stderr == ""
 
 
-def test_failing_and_inconclusive_claims_are_exit_1(specs):
-    proc = run("check", specs["failing"])
+def test_failing_and_inconclusive_claims_are_exit_1(specs, cli):
+    proc = cli("check", specs["failing"])
     assert proc.returncode == 1
     assert "FAIL" in proc.stdout
-    proc = run("check", specs["undecided"], "--format", "json")
+    proc = cli("check", specs["undecided"], "--format", "json")
     assert proc.returncode == 1
     doc = json.loads(proc.stdout)
     assert doc["designs"][0]["claims"][0]["status"] == "inconclusive"
 
 
-def test_spec_error_is_exit_2_with_file_key_and_line(specs):
-    proc = run("check", specs["broken"])
+def test_spec_error_is_exit_2_with_file_key_and_line(specs, cli):
+    proc = cli("check", specs["broken"])
     assert proc.returncode == 2
     assert f"{specs['broken']}:7: plant.Q: unknown key 'Q'" in proc.stderr
 
 
-def test_json_is_exactly_one_document_of_the_documented_shape(specs, tmp_path):
+def test_json_is_exactly_one_document_of_the_documented_shape(specs, tmp_path, cli):
     junit = tmp_path / "out" / "nlverify.xml"
-    proc = run("check", OBSERVER, specs["failing"], specs["broken"], "--format", "json", "--junit", junit)
+    proc = cli("check", OBSERVER, specs["failing"], specs["broken"], "--format", "json", "--junit", junit)
     assert proc.returncode == 2  # a spec error wins over failures
     doc = json.loads(proc.stdout)  # the whole of stdout, nothing else
     assert doc["nlverify"] == nlverify.__version__
@@ -129,34 +122,34 @@ def test_json_is_exactly_one_document_of_the_documented_shape(specs, tmp_path):
     assert int(root.get("tests")) == sum(len(d["claims"]) for d in doc["designs"]) + 1
 
 
-def test_version():
-    proc = run("--version")
+def test_version(cli):
+    proc = cli("--version")
     assert proc.returncode == 0 and proc.stdout.strip() == f"nlverify {nlverify.__version__}"
 
 
 @pytest.mark.parametrize("args", [["--help"], ["check", "--help"]])
-def test_help_shows_an_example(args):
-    proc = run(*args, cwd=ROOT)
+def test_help_shows_an_example(args, cli):
+    proc = cli(*args, cwd=ROOT)
     assert proc.returncode == 0
     assert "Example" in proc.stdout and "nlverify check" in proc.stdout
 
 
-def test_missing_path_and_usage_errors_are_exit_2(tmp_path):
-    proc = run("check", tmp_path / "nope.toml")
+def test_missing_path_and_usage_errors_are_exit_2(tmp_path, cli):
+    proc = cli("check", tmp_path / "nope.toml")
     assert proc.returncode == 2 and "no such file or folder" in proc.stderr
-    proc = run("check", tmp_path)  # an empty folder
+    proc = cli("check", tmp_path)  # an empty folder
     assert proc.returncode == 2 and "no *.toml specs" in proc.stderr
-    proc = run("check", OBSERVER, "--format", "yaml")
+    proc = cli("check", OBSERVER, "--format", "yaml")
     assert proc.returncode == 2
-    proc = run("frobnicate")
+    proc = cli("frobnicate")
     assert proc.returncode == 2
 
 
-def test_control_characters_never_reach_the_terminal_or_break_the_xml(tmp_path):
+def test_control_characters_never_reach_the_terminal_or_break_the_xml(tmp_path, cli):
     spec = tmp_path / "evil.toml"
     spec.write_text(FAILING.replace('name = "saddle"', 'name = "x\\u001b[2J\\u0001"'), encoding="utf-8")
     junit = tmp_path / "j.xml"
-    proc = run("check", spec, "--junit", junit)
+    proc = cli("check", spec, "--junit", junit)
     assert proc.returncode == 2
     assert "\x1b" not in proc.stdout + proc.stderr and "\\x1b" in proc.stderr
     ET.parse(junit)  # still well-formed

@@ -14,7 +14,6 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
 from nlverify.pipeline import load_spec
 from nlverify.theory.regions import prove_regional, whitening
@@ -55,11 +54,6 @@ def _spec(tmp_path, controller, options="", plant=""):
     path = tmp_path / "pend.toml"
     path.write_text(PENDULUM.format(controller=controller, options=options, plant=plant))
     return load_spec(path)
-
-
-def _finding(spec):
-    claim = spec.claims[0]
-    return lookup(claim.kind).check(spec.model, claim)
 
 
 # -- the loop in the article's coordinates, against the hand derivation ----------------------------
@@ -112,9 +106,9 @@ def test_uub_nominal_loop_and_input_matrix_by_hand(tmp_path):
 
 
 # -- LAS: proven, and designs that must not pass -----------------------------------------------
-def test_observer_las_on_a_ball(tmp_path):
+def test_observer_las_on_a_ball(tmp_path, check_claim):
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'property = "LAS"\nregion = { ball = 0.5 }')
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is True, f.reason
     assert "quadratic V" in f.evidence["template"] and "Proposition 8" in f.summary
     # the proven level set lies inside the stated ball: c <= lambda_min(P) r^2
@@ -122,25 +116,25 @@ def test_observer_las_on_a_ball(tmp_path):
     assert float(sp.Rational(f.evidence["level"])) <= np.linalg.eigvalsh(P).min() * 0.25 * (1 + 1e-12)
 
 
-def test_pi2d_las_on_a_box(tmp_path):
+def test_pi2d_las_on_a_box(tmp_path, check_claim):
     spec = _spec(tmp_path, PI2D.format(kp=90, b=60), 'region = { box = [0.2, 1, 1, 1] }')
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is True, f.reason
     assert "Proposition 7" in f.summary
 
 
-def test_unstable_observer_gains_never_pass(tmp_path):
+def test_unstable_observer_gains_never_pass(tmp_path, check_claim):
     # slow observer: e_hat'' = lp (e - e_hat) + ld (e' - e_hat') with lp = ld = 1 and kd = 8 makes the
     # linearization unstable (checked below independently from the characteristic polynomial)
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=1, ld=1), 'region = { ball = 0.1 }')
     A = jacobian_at_zero(transformed_field(spec.model, article_coordinates(spec.model)),
                            article_coordinates(spec.model).xi)
     assert max(np.linalg.eigvals(np.array(A.evalf(), dtype=float)).real) > 0
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is None and "not Hurwitz" in f.reason
 
 
-def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
+def test_certified_level_set_excludes_a_second_equilibrium(tmp_path, check_claim):
     # kp = 5 < m g l = 20: the compensated loop has a second equilibrium e* with
     # 5 e* + 20 (sin(q_d + e*) - sin(q_d)) = 0; a region containing it cannot be in the region of attraction
     def residual(e):
@@ -149,7 +143,7 @@ def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
     e_star = brentq(residual, 2.0, 3.5)  # about 2.886, with e_hat = e and zero rates
     spec = _spec(tmp_path, OBSERVER.format(kp=5, lp=400, ld=40),
                  f'region = {{ box = [{abs(e_star) + 0.1:.3f}, 1, {abs(e_star) + 0.1:.3f}, 1] }}\nmax_boxes = 4000')
-    f = _finding(spec)
+    f = check_claim(spec)
     # the region may hold e*, but a sound certificate's level set cannot: V(x*) > c
     if f.holds:
         P = sp.Matrix([[sp.Rational(v) for v in row] for row in f.evidence["P"]])
@@ -157,14 +151,14 @@ def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
         assert (x_star.T * P * x_star)[0] > sp.Rational(f.evidence["level"])
 
 
-def test_coulomb_friction_refuses_las(tmp_path):
+def test_coulomb_friction_refuses_las(tmp_path, check_claim):
     plant = 'friction = ["0.2*sign(dq)"]\nfriction_bound = [0.2, 0]'
-    f = _finding(_spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'region = { ball = 0.2 }', plant))
+    f = check_claim(_spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'region = { ball = 0.2 }', plant))
     assert f.holds is None and "Coulomb" in f.reason
 
 
-def test_gas_is_not_claimed(tmp_path):
-    f = _finding(_spec(tmp_path, PI2D.format(kp=90, b=60), 'property = "GAS"'))
+def test_gas_is_not_claimed(tmp_path, check_claim):
+    f = check_claim(_spec(tmp_path, PI2D.format(kp=90, b=60), 'property = "GAS"'))
     assert f.holds is None and "semiglobal" in f.summary
 
 
@@ -199,10 +193,9 @@ def _uub_loop(T: float):
 
 
 @pytest.mark.slow
-def test_uub_bound_is_consistent_with_simulation():
+def test_uub_bound_is_consistent_with_simulation(check_claim):
     spec = load_spec(ROOT / "specs" / "pendulum-pd-observer.toml")
-    claim = next(c for c in spec.claims if c.id == "ultimate-bound")
-    f = lookup(claim.kind).check(spec.model, claim)
+    f = check_claim(spec, "ultimate-bound")
     assert f.holds is True, f.reason
     ev = f.evidence
     # the first stage (whose {V <= c2} holds the initial ball) when the proof ran in stages
@@ -256,10 +249,10 @@ def test_declared_friction_bound_is_checked():
     assert not friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(1, 10))[0]
 
 
-def test_understated_friction_bound_never_passes(tmp_path):
+def test_understated_friction_bound_never_passes(tmp_path, check_claim):
     plant = 'friction = ["5*dq"]\nfriction_bound = [0, 0.1]'
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'property = "UUB"\ninitial_ball = 0.2', plant)
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is None and "friction_bound is not verified" in f.reason
 
 

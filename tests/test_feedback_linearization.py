@@ -348,12 +348,6 @@ def test_flexible_joint_evidence_is_spec_text_of_the_hand_derivation():
     assert ev["involutive"] is True and ev["brunovsky_form"] is True
 
 
-def _write(tmp_path, text: str) -> Path:
-    p = tmp_path / "spec.toml"
-    p.write_text(text)
-    return p
-
-
 PLANT_2D = """
 [design]
 name = "t"
@@ -367,7 +361,7 @@ outputs = ["x1"]
 """
 
 
-def test_wrong_claims_fail(tmp_path):
+def test_wrong_claims_fail(write_spec):
     text = PLANT_2D + """
 [[claims]]
 id = "fl"
@@ -378,11 +372,11 @@ id = "rd"
 kind = "relative_degree"
 expect = 1
 """
-    result = verify_spec(load_spec(_write(tmp_path, text)))
+    result = verify_spec(load_spec(write_spec(text)))
     assert [c.status for c in result.claims] == [Status.FAIL, Status.FAIL]
 
 
-def test_relative_degree_option_output(tmp_path):
+def test_relative_degree_option_output(write_spec):
     text = PLANT_2D + """
 [[claims]]
 id = "rd"
@@ -390,22 +384,22 @@ kind = "relative_degree"
 output = "x2"
 expect = 1
 """
-    result = verify_spec(load_spec(_write(tmp_path, text)))
+    result = verify_spec(load_spec(write_spec(text)))
     assert result.claims[0].status is Status.PASS
     assert result.claims[0].evidence["zero_dynamics_dimension"] == 1
 
 
-def test_non_smooth_plant_is_inconclusive_not_pass(tmp_path):
+def test_non_smooth_plant_is_inconclusive_not_pass(write_spec):
     text = PLANT_2D.replace('"-sin(x1)"', '"-abs(x1)"') + """
 [[claims]]
 id = "fl"
 kind = "feedback_linearizable"
 """
-    result = verify_spec(load_spec(_write(tmp_path, text)))
+    result = verify_spec(load_spec(write_spec(text)))
     assert result.claims[0].status is Status.INCONCLUSIVE
 
 
-def test_relative_degree_on_two_inputs_is_a_spec_error(tmp_path):
+def test_relative_degree_on_two_inputs_is_a_spec_error(write_spec):
     text = """
 [design]
 name = "t"
@@ -422,22 +416,22 @@ kind = "relative_degree"
 expect = 1
 """
     with pytest.raises(SpecError) as err:
-        load_spec(_write(tmp_path, text))
+        load_spec(write_spec(text))
     assert "claims[0]" in str(err.value) and "input_output_linearizable" in str(err.value)
 
 
-def test_io_claim_without_outputs_is_a_spec_error(tmp_path):
+def test_io_claim_without_outputs_is_a_spec_error(write_spec):
     text = PLANT_2D.replace('outputs = ["x1"]\n', "") + """
 [[claims]]
 id = "io"
 kind = "input_output_linearizable"
 """
     with pytest.raises(SpecError) as err:
-        load_spec(_write(tmp_path, text))
+        load_spec(write_spec(text))
     assert "needs outputs" in str(err.value)
 
 
-def test_feedback_claim_on_ode_plant_is_a_spec_error(tmp_path):
+def test_feedback_claim_on_ode_plant_is_a_spec_error(write_spec):
     text = """
 [design]
 name = "t"
@@ -450,7 +444,7 @@ id = "fl"
 kind = "feedback_linearizable"
 """
     with pytest.raises(SpecError):
-        load_spec(_write(tmp_path, text))
+        load_spec(write_spec(text))
 
 
 def test_flexible_joint_about_the_upright_equilibrium_pi():

@@ -7,7 +7,6 @@ from fractions import Fraction
 
 import sympy as sp
 
-from nlverify.claims.registry import lookup
 from nlverify.pipeline import load_spec
 
 PENDULUM = """
@@ -32,64 +31,52 @@ kind = "gain_conditions"
 """
 
 
-def _finding(path):
-    spec = load_spec(path)
-    claim = spec.claims[0]
-    return lookup(claim.kind).check(spec.model, claim)
-
-
 def _pendulum(tmp_path, controller: str):
     path = tmp_path / "pend.toml"
     path.write_text(PENDULUM.format(controller=controller))
     return path
 
 
-def test_pid_kp_against_exact_kg(tmp_path):
+def test_pid_kp_against_exact_kg(tmp_path, check_claim):
     # k_g = sup |m g l cos q| = 10 exactly
-    ok = _finding(_pendulum(tmp_path, 'kind = "pid"\nkp = [10.5]\nkd = [4]\nki = [1]\nq_d = [0]'))
-    bad = _finding(_pendulum(tmp_path, 'kind = "pid"\nkp = [9.5]\nkd = [4]\nki = [1]\nq_d = [0]'))
+    ok = check_claim(_pendulum(tmp_path, 'kind = "pid"\nkp = [10.5]\nkd = [4]\nki = [1]\nq_d = [0]'))
+    bad = check_claim(_pendulum(tmp_path, 'kind = "pid"\nkp = [9.5]\nkd = [4]\nki = [1]\nq_d = [0]'))
     assert ok.holds is True
     assert bad.holds is False and "may still be stable" in bad.summary
 
 
-def test_ki_boundary_matches_hand_derived_routh(tmp_path):
+def test_ki_boundary_matches_hand_derived_routh(tmp_path, check_claim):
     # J s^3 + kd s^2 + (kp + mgl cos q_d) s + ki: Hurwitz iff kd (kp + mgl) > J ki (q_d = 0)
-    f = _finding(_pendulum(tmp_path, 'kind = "pid"\nkp = [20]\nkd = [3]\nki = [10]\nq_d = [0]'))
+    f = check_claim(_pendulum(tmp_path, 'kind = "pid"\nkp = [20]\nkd = [3]\nki = [10]\nq_d = [0]'))
     ray = f.evidence["conditions"]["local stability along sigma * K_I"]
     exact = Fraction(3 * (20 + 10), 10)  # sigma* = 9
     assert Fraction(ray["sigma_stable"]) <= exact <= Fraction(ray["sigma_unstable"])
     assert Fraction(ray["sigma_unstable"]) - Fraction(ray["sigma_stable"]) < Fraction(1, 100)
 
 
-def test_ki_too_large_fails(tmp_path):
-    f = _finding(_pendulum(tmp_path, 'kind = "pid"\nkp = [20]\nkd = [3]\nki = [100]\nq_d = [0]'))
+def test_ki_too_large_fails(tmp_path, check_claim):
+    f = check_claim(_pendulum(tmp_path, 'kind = "pid"\nkp = [20]\nkd = [3]\nki = [100]\nq_d = [0]'))
     assert f.holds is False  # sigma* = 0.9 < 1: the linearization is not Hurwitz
 
 
-def test_pelican_violating_sets_fail():
-    assert _finding_claim("specs/pelican-pid-violating.toml", "prop5-fails").holds is False
-    assert _finding_claim("specs/pelican-pi2d-violating.toml", "prop7-fails").holds is False
-    assert _finding_claim("specs/pelican-pi2d.toml", "gains").holds is True
+def test_pelican_violating_sets_fail(check_claim):
+    assert check_claim("specs/pelican-pid-violating.toml", "prop5-fails").holds is False
+    assert check_claim("specs/pelican-pi2d-violating.toml", "prop7-fails").holds is False
+    assert check_claim("specs/pelican-pi2d.toml", "gains").holds is True
 
 
-def _finding_claim(path, claim_id):
-    spec = load_spec(path)
-    claim = next(c for c in spec.claims if c.id == claim_id)
-    return lookup(claim.kind).check(spec.model, claim)
-
-
-def test_pi2d_margins_use_errata_7():
-    f = _finding_claim("specs/pelican-pi2d-violating.toml", "prop7-fails")
+def test_pi2d_margins_use_errata_7(check_claim):
+    f = check_claim("specs/pelican-pi2d-violating.toml", "prop7-fails")
     cond = f.evidence["conditions"]["B > 4 d_M I / d_m (Eq. (72))"]
     # B = 50 against 4 d_M / d_m, about 4 * 0.3614 / 0.01097 = 131.8 (not 4 d_m / d_M)
     assert cond["holds"] is False and 130 < cond["threshold_bound"] < 134
 
 
-def test_computed_torque_and_observer(tmp_path):
-    ct = _finding(_pendulum(tmp_path, 'kind = "computed_torque"\nkp = [4]\nkd = [4]\nq_d = [1]'))
+def test_computed_torque_and_observer(tmp_path, check_claim):
+    ct = check_claim(_pendulum(tmp_path, 'kind = "computed_torque"\nkp = [4]\nkd = [4]\nq_d = [1]'))
     assert ct.holds is True
     assert ct.evidence["conditions"]["feedback linearization is exact"]["holds"] is True
-    obs = _finding(_pendulum(tmp_path, 'kind = "pd_observer"\nkp = [30]\nkd = [5]\nlp = [400]\nld = [40]\n'
+    obs = check_claim(_pendulum(tmp_path, 'kind = "pd_observer"\nkp = [30]\nkd = [5]\nlp = [400]\nld = [40]\n'
                                        'gravity_compensation = true\nq_d = [0]'))
     assert obs.holds is True
 
@@ -114,42 +101,42 @@ def test_cli_controller_on_wrong_plant_is_spec_error(tmp_path):
     assert "euler_lagrange" in run.stdout + run.stderr
 
 
-def test_gear_ratio_scales_the_stiffness(tmp_path):
+def test_gear_ratio_scales_the_stiffness(tmp_path, check_claim):
     # actuation B = 2: the plant feels B Kp B' = 4 Kp; Kp = 3 gives 12 > k_g = 10
     path = _pendulum(tmp_path, 'kind = "pid"\nkp = [3]\nkd = [4]\nki = [1]\nq_d = [0]')
     path.write_text(path.read_text().replace('dissipation = [["fv"]]', 'dissipation = [["fv"]]\nactuation = [[2]]'))
-    f = _finding(path)
+    f = check_claim(path)
     assert f.evidence["conditions"]["Kp > k_g I"]["holds"] is True
 
 
-def test_flexible_joint_shaping_threshold(tmp_path):
+def test_flexible_joint_shaping_threshold(tmp_path, check_claim):
     # d2V/dq2 + B Kp B' = [[mgl cos q1 + k, -k], [-k, k + kp]] > 0 for all q1 iff
     # (k - mgl)(k + kp) > k^2, i.e. kp > k mgl / (k - mgl) = 100*5/95 = 5.26
     text = open("specs/flexible-joint-dirty-derivative.toml").read()
-    f = _finding_claim("specs/flexible-joint-dirty-derivative.toml", "prop4")
+    f = check_claim("specs/flexible-joint-dirty-derivative.toml", "prop4")
     assert f.holds is True
     name = "shaped potential strongly convex: d2V/dq2 + B Kp B' > 0 for all q"
     assert f.evidence["conditions"]["dissipation propagation (Prop. 4, 1)"]["holds"] is True
     weak = tmp_path / "weak.toml"
     weak.write_text(text.replace("kp = [10]", "kp = [5]"))
-    f = _finding_claim(weak, "prop4")
+    f = check_claim(weak, "prop4")
     assert f.holds is False and f.evidence["conditions"][name]["holds"] is False
     ok = tmp_path / "ok.toml"
     ok.write_text(text.replace("kp = [10]", "kp = [5.5]"))
-    assert _finding_claim(ok, "prop4").evidence["conditions"][name]["holds"] is True
+    assert check_claim(ok, "prop4").evidence["conditions"][name]["holds"] is True
 
 
 ADAPTIVE = 'kind = "pd_adaptive"\nkp = [10]\nkd = [2]\ngamma = {gamma}\nregressor = [["g0*sin(q)"]]\ntheta = ["m*l"]\nq_d = [0]'
 
 
-def test_tomei_gamma_threshold_matches_hand_algebra(tmp_path):
+def test_tomei_gamma_threshold_matches_hand_algebra(tmp_path, check_claim):
     # pendulum: D = 1, C = 0 (k_c = 0), d_m = d_M = 1, Kp = 10, Kd = 2, R = 0:
     # decrease needs gamma > (2 d_M + Kd^2 / Kp) / Kd = 1.2; positivity gamma > 2 d_M / sqrt(Kp d_m) = 0.632
     name = "gamma > gamma* (Tomei's Lyapunov function, explicit)"
-    above = _finding(_pendulum(tmp_path, ADAPTIVE.format(gamma=1.25)))
+    above = check_claim(_pendulum(tmp_path, ADAPTIVE.format(gamma=1.25)))
     cond = above.evidence["conditions"][name]
     assert cond["holds"] is True and abs(cond["gamma_star_bound"] - 1.2) < 1e-6
-    below = _finding(_pendulum(tmp_path, ADAPTIVE.format(gamma=1.15)))
+    below = check_claim(_pendulum(tmp_path, ADAPTIVE.format(gamma=1.15)))
     assert below.evidence["conditions"][name]["holds"] is False and below.holds is False
 
 
@@ -184,14 +171,14 @@ def test_tomei_lyapunov_derivative_identity():
         assert abs(sp.N((Vdot - claimed).xreplace(point), 30)) < 1e-20
 
 
-def test_normalized_pid_linearization_against_routh(tmp_path):
+def test_normalized_pid_linearization_against_routh(tmp_path, check_claim):
     # J s^3 + kd s^2 + (kp + m g0 l) s + eps ki (the normalization's derivative at 0 is I):
     # Hurwitz iff kd (kp + 10) > eps ki
     def les(ki):
         text = PENDULUM.format(controller=f'kind = "pid_normalized"\nkp = [20]\nkd = [3]\nki = [{ki}]\neps = 1\nq_d = [0]')
         path = tmp_path / "pn.toml"
         path.write_text(text.replace('kind = "gain_conditions"', 'kind = "local_exponential_stability"'))
-        return _finding(path)
+        return check_claim(path)
 
     stable, unstable = les(80), les(100)
     assert stable.holds is True and "differentiability" in stable.evidence
@@ -221,7 +208,7 @@ kind = "gain_conditions"
 """
 
 
-def test_kp_against_a_constant_stiffness_is_decided_exactly_at_the_boundary(tmp_path):
+def test_kp_against_a_constant_stiffness_is_decided_exactly_at_the_boundary(tmp_path, check_claim):
     # H = [[k1 + k2, -k2], [-k2, k2]]: k2 = 20 gives eigenvalues 35 -+ 25, so k_g = 60 exactly;
     # k2 = 15 gives 30 -+ 15 sqrt(2), k_g = 51.2132034...
     cases = [("20", "[60, 60]", False), ("20", "[60.0001, 60.0001]", True), ("20", "[59.9999, 61]", False),
@@ -229,13 +216,13 @@ def test_kp_against_a_constant_stiffness_is_decided_exactly_at_the_boundary(tmp_
     for k2, kp, expected in cases:
         path = tmp_path / "springs.toml"
         path.write_text(_SPRINGS.replace("K2", k2).replace("KP", kp))
-        f = _finding_claim(path, "gains")
+        f = check_claim(path, "gains")
         cond = f.evidence["conditions"]["Kp > k_g I"]
         assert cond["holds"] is expected, (k2, kp, cond)
         assert cond.get("decided") == "exactly"
 
 
-def test_the_exact_stiffness_path_ignores_a_sat_potential(tmp_path):
+def test_the_exact_stiffness_path_ignores_a_sat_potential(tmp_path, check_claim):
     # V = 5 sat(q) + q^2/2: the a.e. Hessian is the constant 1, but g jumps by 5 at |q| = 1, so
     # k_g = 1 is false and "Kp = 3 > k_g" must not be decided from it
     text = """
@@ -258,19 +245,19 @@ kind = "gain_conditions"
 """
     path = tmp_path / "sat.toml"
     path.write_text(text)
-    f = _finding_claim(path, "gains")
+    f = check_claim(path, "gains")
     assert f.holds is not True
     assert f.evidence["conditions"]["Kp > k_g I"]["holds"] is None
 
 
-def test_a_non_symmetric_kp_fails_without_a_misleading_margin(tmp_path):
+def test_a_non_symmetric_kp_fails_without_a_misleading_margin(tmp_path, check_claim):
     text = open("specs/pelican-pd-gravity.toml").read()
     import re
 
     text = re.sub(r"(?m)^kp = .*$", "kp = [[2, 3], [0, 2]]", text, count=1)
     path = tmp_path / "nonsym.toml"
     path.write_text(text)
-    f = _finding_claim(path, next(c.id for c in load_spec(path).claims if c.kind == "gain_conditions"))
+    f = check_claim(path, next(c.id for c in load_spec(path).claims if c.kind == "gain_conditions"))
     assert f.holds is False
     cond = next(v for k, v in f.evidence["conditions"].items() if k.startswith("Kp"))
     assert cond["holds"] is False and cond["margin"] is None and "not symmetric" in cond["detail"]

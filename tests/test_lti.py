@@ -194,18 +194,12 @@ def test_twin_pendulums_are_proven_not_stabilizable():
     assert "s**2 - 981/100" in stab.summary
 
 
-def _write(tmp_path, text, name="spec.toml"):
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
 TWIN_TRUE = (ROOT / "specs" / "twin-pendulums-not-stabilizable.toml").read_text().replace(
     'kind = "stabilizable"\nexpect = false', 'kind = "stabilizable"\nexpect = true')
 
 
-def test_claiming_an_unstabilizable_plant_stabilizable_fails_with_exit_1(tmp_path):
-    path = _write(tmp_path, TWIN_TRUE)
+def test_claiming_an_unstabilizable_plant_stabilizable_fails_with_exit_1(write_spec):
+    path = write_spec(TWIN_TRUE)
     result = verify_file(path)
     status = {c.id: c.status for c in result.claims}
     assert status["not-stabilizable"] is Status.FAIL
@@ -242,23 +236,23 @@ kind = "observable"
 """
 
 
-def test_linear_control_affine_plant_uses_its_jacobians(tmp_path):
-    result = verify_file(_write(tmp_path, LINEAR_AFFINE))
+def test_linear_control_affine_plant_uses_its_jacobians(write_spec):
+    result = verify_file(write_spec(LINEAR_AFFINE))
     assert result.spec_error is None
     assert [c.status for c in result.claims] == [Status.PASS] * 3
     assert "plant is linear" in result.claims[0].evidence["matrices_from"]
     assert "K = -du/dx" in result.claims[1].evidence["matrix_is"]
 
 
-def test_nonlinear_plant_needs_linearization_true(tmp_path):
+def test_nonlinear_plant_needs_linearization_true(write_spec):
     text = LINEAR_AFFINE.replace('f = ["x2", "0"]', 'f = ["x2", "-sin(x1)"]')
-    result = verify_file(_write(tmp_path, text))
+    result = verify_file(write_spec(text))
     assert result.spec_error is not None and "linearization = true" in result.spec_error
     assert "claims[0].kind" in result.spec_error
     text = text.replace('kind = "stabilizable"', 'kind = "stabilizable"\nlinearization = true')
     text = text.replace('kind = "observable"', 'kind = "observable"\nlinearization = true')
     text = text.replace('matrix = "A-BK"', 'matrix = "A-BK"\nlinearization = true')
-    result = verify_file(_write(tmp_path, text))
+    result = verify_file(write_spec(text))
     assert result.spec_error is None
     assert "nonlinear" in result.claims[0].evidence["matrices_from"]
 
@@ -269,15 +263,15 @@ def test_nonlinear_plant_needs_linearization_true(tmp_path):
     ('id = "h2"\nkind = "hurwitz"\nmatrix = "A-BQ"', "Did you mean 'A-BK'"),
     ('id = "h2"\nkind = "separation_principle"', "needs gains K and L"),
 ])
-def test_lti_claim_option_errors(tmp_path, snippet, message):
-    result = verify_file(_write(tmp_path, LINEAR_AFFINE + "[[claims]]\n" + snippet + "\n"))
+def test_lti_claim_option_errors(write_spec, snippet, message):
+    result = verify_file(write_spec(LINEAR_AFFINE + "[[claims]]\n" + snippet + "\n"))
     assert result.spec_error is not None and message in result.spec_error
     assert "claims[3]" in result.spec_error
 
 
-def test_nonlinear_static_law_counts_as_a_linearization(tmp_path):
+def test_nonlinear_static_law_counts_as_a_linearization(write_spec):
     text = LINEAR_AFFINE.replace('u = ["-k1*x1 - 3*x2"]', 'u = ["-k1*sin(x1) - 3*x2"]')
-    result = verify_file(_write(tmp_path, text))
+    result = verify_file(write_spec(text))
     assert result.spec_error is not None and "linearization = true" in result.spec_error
     assert "claims[1].kind" in result.spec_error  # the A-BK claim; stabilizable ignores the law
 
@@ -311,18 +305,18 @@ kind = "separation_principle"
 """
 
 
-def test_hand_written_observer_is_checked_against_eq13(tmp_path):
-    result = verify_file(_write(tmp_path, OBSERVER_BY_HAND))
+def test_hand_written_observer_is_checked_against_eq13(write_spec):
+    result = verify_file(write_spec(OBSERVER_BY_HAND))
     assert result.claims[0].status is Status.PASS
     assert result.claims[0].evidence["closed_loop_similar_to_eq13"] is True
     # forgetting B u in the observer: x_hat no longer tracks x, the spectrum is not the union
     wrong = OBSERVER_BY_HAND.replace('"u + l2*(y - qh)"', '"l2*(y - qh)"')
-    result = verify_file(_write(tmp_path, wrong))
+    result = verify_file(write_spec(wrong))
     assert result.claims[0].status is Status.FAIL
     assert result.claims[0].evidence["closed_loop_similar_to_eq13"] is False
     # a nonlinear observer is not the loop of Eq. (13) either
     nonlinear = OBSERVER_BY_HAND.replace('"wh + l1*(y - qh)"', '"wh + l1*sin(y - qh)"')
-    result = verify_file(_write(tmp_path, nonlinear))
+    result = verify_file(write_spec(nonlinear))
     assert result.claims[0].status is Status.FAIL and "nonlinear" in result.claims[0].summary
 
 
@@ -361,8 +355,8 @@ matrix = "A-BK"
 """
 
 
-def test_observer_gains_are_read_off_a_hand_written_controller(tmp_path):
-    result = verify_file(_write(tmp_path, AFFINE_OBSERVER))
+def test_observer_gains_are_read_off_a_hand_written_controller(write_spec):
+    result = verify_file(write_spec(AFFINE_OBSERVER))
     assert result.spec_error is None, result.spec_error
     assert [c.status for c in result.claims] == [Status.PASS] * 3
     # A - LC = [[-5, 1], [-6, 0]] and A - BK = [[0, 1], [-2, -3]], by hand
@@ -370,10 +364,10 @@ def test_observer_gains_are_read_off_a_hand_written_controller(tmp_path):
     assert result.claims[2].evidence["value"] == [["0", "1"], ["-2", "-3"]]
     # the observer's state feedback through x (not y) is still an output injection L C x
     via_x = AFFINE_OBSERVER.replace('"wh + l1*(y - qh)"', '"wh + l1*(q - qh)"')
-    assert verify_file(_write(tmp_path, via_x)).claims[0].status is Status.PASS
+    assert verify_file(write_spec(via_x)).claims[0].status is Status.PASS
     # using w, which y does not carry, is not an observer: no L, a located spec error
     cheat = AFFINE_OBSERVER.replace('"wh + l1*(y - qh)"', '"wh + l1*(w - qh)"')
-    result = verify_file(_write(tmp_path, cheat))
+    result = verify_file(write_spec(cheat))
     assert result.spec_error is not None and "claims[0].kind" in result.spec_error
 
 

@@ -4,19 +4,12 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.solver
-
-
-def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "nlverify", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300)
 
 
 def statuses(spec: str, code: int | None = None) -> dict[str, str]:
@@ -51,7 +44,7 @@ def _claim(spec: Path):
     return verify_files([spec]).designs[0].claims[0]
 
 
-def test_stored_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
+def test_stored_certificate_is_rechecked_and_tampering_is_caught(tmp_path, cli):
     from nlverify.claims.lyapunov import certify_spec
     from nlverify.pipeline import load_spec
 
@@ -60,7 +53,7 @@ def test_stored_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
     spec = folder / "sostools-demo2.toml"
     cert = folder / "certificates" / "sostools-demo2-gas.json"
     assert [r.ok for r in certify_spec(load_spec(spec))] == [True]
-    out = run("check", str(spec), "--format", "json")  # the CI gate, through the real entry point
+    out = cli("check", str(spec), "--format", "json")  # the CI gate, through the real entry point
     assert out.returncode == 0
     claim = json.loads(out.stdout)["designs"][0]["claims"][0]
     assert claim["status"] == "pass" and "no solver" in claim["evidence"]["checked"]
@@ -90,7 +83,7 @@ def test_stored_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
 
 
 @pytest.mark.parametrize("path", ["/tmp/x.json", "../x.json", "certs/../../x.json"])
-def test_certificate_paths_must_stay_inside_the_spec_folder(tmp_path, path):
+def test_certificate_paths_must_stay_inside_the_spec_folder(tmp_path, path, cli):
     text = (ROOT / "specs" / "sostools-demo2.toml").read_text()
     text = text.replace('certificate = "certificates/sostools-demo2-gas.json"', f'certificate = "{path}"')
     spec = tmp_path / "s.toml"
@@ -100,7 +93,7 @@ def test_certificate_paths_must_stay_inside_the_spec_folder(tmp_path, path):
     error = verify_files([spec]).designs[0].spec_error
     assert error is not None and "certificate" in error and ("inside" in error or "leaves" in error)
     if path.startswith("/"):  # once through the CLI: a spec error exits 2
-        assert run("check", str(spec)).returncode == 2
+        assert cli("check", str(spec)).returncode == 2
 
 
 def test_a_local_certificate_cannot_be_passed_off_as_global(tmp_path):
