@@ -17,6 +17,7 @@ from nlverify.model.system import Model
 from nlverify.symbols.printer import format_matrix
 from nlverify.interval.hurwitz import routh_hurwitz
 from nlverify.model.linearization import kink_at
+from nlverify.exact.decide import proven_nonzero, zero_as_rational_function
 
 
 def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
@@ -58,22 +59,27 @@ _SIMPLIFY_OPS = 40  # simplify (trigsimp) costs seconds on the large entries of 
 
 
 def _tidy_constant(entry: sp.Expr) -> sp.Expr:
-    """A Jacobian entry (a constant) made readable and its exact zeros made explicit.
+    """A Jacobian entry (a constant) brought to one fraction, its exact zeros made explicit.
 
-    Small entries are simplified. A large one is only brought to one fraction (cancel, cheap) and
-    set to 0 when proven exactly zero:
-    the Hurwitz decision is rigorous either way (ball arithmetic, then exact Routh–Hurwitz), and
-    simplify on a 9-state arm's D(q_d)^-1 entries took 50 s of a 56 s claim."""
-    if entry.is_Rational or not entry.is_number:
-        return sp.simplify(entry) if not entry.is_number else entry
+    cancel (polynomial arithmetic in the entry's transcendental constants, cheap) gives the one
+    fraction and proves the algebraic zeros. An entry that a certified evaluation then proves
+    non-zero is done. Only an entry left unproven gets simplify (small) or the rational-function
+    zero test (large), which may find a zero such as sin(a)**2 + cos(a)**2 - 1: simplify on every
+    entry took 17 s of ``make run`` for the Pelican loops, and the Hurwitz decision is rigorous
+    whatever the form (ball arithmetic, then exact Routh–Hurwitz)."""
+    if not entry.is_number:
+        return sp.simplify(entry)
+    if entry.is_Rational:
+        return entry
+    tidy = sp.cancel(entry)
+    if tidy.is_Rational:
+        return tidy
+    shorter = tidy if sp.count_ops(tidy) < sp.count_ops(entry) else entry
+    if proven_nonzero(tidy):
+        return shorter
     if sp.count_ops(entry) <= _SIMPLIFY_OPS:
         return sp.simplify(entry)
-    from nlverify.exact.decide import zero_as_rational_function
-
-    if zero_as_rational_function(entry):
-        return sp.Integer(0)
-    tidy = sp.cancel(entry)  # one fraction, polynomial in its transcendental constants: cheap
-    return tidy if sp.count_ops(tidy) < sp.count_ops(entry) else entry
+    return sp.Integer(0) if zero_as_rational_function(entry) else shorter
 
 
 def _undefined(jac: sp.Matrix) -> bool:

@@ -10,8 +10,8 @@ import sympy as sp
 
 from nlverify.symbols.names import as_sympy
 
-__all__ = ["decide_zero", "decide_positive", "exact_rank", "is_exact_number", "hurwitz_coefficients", "is_tame",
-           "zero_as_rational_function", "nonzero_somewhere"]
+__all__ = ["decide_zero", "decide_positive", "proven_nonzero", "exact_rank", "is_exact_number", "hurwitz_coefficients",
+           "is_tame", "zero_as_rational_function", "nonzero_somewhere"]
 
 _EVALF_DIGITS = 60
 
@@ -43,15 +43,25 @@ def decide_zero(value: sp.Basic) -> bool | None:
         return None
     if value.is_zero is not None:
         return bool(value.is_zero)
-    approx = _certified(value)
-    if approx is not None:
-        magnitude = abs(approx)
-        if magnitude.is_comparable and magnitude > sp.Float(10) ** -(_EVALF_DIGITS // 2):
-            return False
+    if proven_nonzero(value):
+        return False
     simpler = sp.simplify(value)
     if simpler.is_zero is not None:
         return bool(simpler.is_zero)
     return None
+
+
+def proven_nonzero(value: sp.Basic) -> bool:
+    """Is the constant ``value`` proven non-zero by a certified evaluation alone? False means "not
+    shown", not "zero". The cheap half of ``decide_zero``: no algebra, one strict evalf."""
+    value = as_sympy(value)
+    if value.is_Rational:
+        return value != 0
+    approx = _certified(value)
+    if approx is None:
+        return False
+    magnitude = abs(approx)
+    return bool(magnitude.is_comparable and magnitude > sp.Float(10) ** -(_EVALF_DIGITS // 2))
 
 
 def zero_as_rational_function(value: sp.Basic) -> bool:
