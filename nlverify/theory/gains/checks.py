@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 import sympy as sp
 
-from nlverify.exact.decide import decide_zero
+from nlverify.exact.decide import decide_zero, zero_as_rational_function
 from nlverify.exact.ldl import positive_definite, positive_semidefinite
 from nlverify.model.el_control import ELControl
 from nlverify.model.euler_lagrange import ELData
@@ -173,7 +173,10 @@ def computed_torque_exactness(model: Model, control: ELControl, el: ELData) -> C
     accel = sp.Matrix(loop.f)[n:2 * n, :]
     target = -sp.Matrix(control.gains["kp"]) * (sp.Matrix(el.q) - sp.Matrix(control.q_d)) \
         - sp.Matrix(control.gains["kd"]) * sp.Matrix(el.dq)
-    residual = (accel - target).applyfunc(lambda e: sp.simplify(sp.together(e)))
+    # the cancellation is algebraic (D^-1 D, C q' - C q', g - g): the rational-function zero test
+    # proves it in a quarter of simplify's time; simplify stays for what it cannot show
+    residual = (accel - target).applyfunc(
+        lambda e: sp.Integer(0) if zero_as_rational_function(e) else sp.simplify(sp.together(e)))
     ok = residual == sp.zeros(n, 1)
     return Condition("feedback linearization is exact", ok if ok else None,
                      "the closed loop reduces to q'' = -Kp (q - q_d) - Kd q' (symbolic)" if ok
