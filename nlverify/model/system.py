@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import sympy as sp
 
@@ -118,7 +119,11 @@ class ClosedLoop:
         return any(TIME in m.free_symbols for m in (self.f, self.u, sp.ImmutableMatrix(list(self.equilibrium))))
 
     def jacobian(self) -> sp.ImmutableMatrix:
-        """dF/dX (symbolic, parameters kept)."""
+        """dF/dX (symbolic, parameters kept); differentiated once per loop, as several claims ask."""
+        return self._jacobian
+
+    @cached_property
+    def _jacobian(self) -> sp.ImmutableMatrix:
         return sp.ImmutableMatrix(self.f.jacobian(self.states))
 
     def at_equilibrium(self, expr: sp.Basic) -> sp.Basic:
