@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import sympy as sp
 
 from nlverify.model.euler_lagrange import ELData
 from nlverify.model.system import Controller, Plant
-from nlverify.symbols.names import TIME
+from nlverify.symbols.names import TIME, as_sympy
 from nlverify.symbols.parse import sat
 
 __all__ = ["ELControl", "TRACKING_KINDS", "build_controller", "u_star"]
@@ -50,11 +51,21 @@ TRACKING_KINDS = ("computed_torque",)
 def u_star(el: ELData, q_d: tuple[sp.Expr, ...]) -> sp.ImmutableMatrix:
     """u* with B u* = g(q_d): exact for square B, least squares otherwise (the loader then checks
     that q_d is an equilibrium, i.e. that the unactuated part of g(q_d) vanishes)."""
-    g_d = sp.Matrix(el.g).xreplace(dict(zip(el.q, q_d)))
-    B = sp.Matrix(el.B)
-    if el.fully_actuated:
-        return sp.ImmutableMatrix(B.LUsolve(g_d).applyfunc(sp.simplify))
-    return sp.ImmutableMatrix(((B.T * B).inv() * B.T * g_d).applyfunc(sp.simplify))
+    return _solve_u_star(el.g, el.B, el.q, tuple(q_d))
+
+
+@lru_cache(maxsize=64)
+def _solve_u_star(g: sp.ImmutableMatrix, B: sp.ImmutableMatrix, q: tuple[sp.Symbol, ...],
+                  q_d: tuple[sp.Expr, ...]) -> sp.ImmutableMatrix:
+    # cached: the shipped specs put one arm under many controllers at one set-point, and each
+    # simplify of g(q_d) costs a quarter of a second. A trajectory q_d(t) has no holding input
+    # (computed torque, the one law that tracks, does not use u*): simplify, which took 1.6 s on
+    # a two-link q_d(t), is kept for the constant u* that reports and engines read.
+    g_d = sp.Matrix(g).xreplace(dict(zip(q, q_d)))
+    B = sp.Matrix(B)
+    u = B.LUsolve(g_d) if B.rows == B.cols else (B.T * B).inv() * B.T * g_d
+    tracking = any(as_sympy(e).has(TIME) for e in q_d)
+    return sp.ImmutableMatrix(u if tracking else u.applyfunc(sp.simplify))
 
 
 class _Signals:
