@@ -40,14 +40,30 @@ _CACHE: dict[tuple, Bound] = {}
 
 
 def cached_bounds(model: Model, names=_BOUND_NAMES, rel_tol: float = 1e-3, max_boxes: int = 4000) -> dict[str, Bound]:
-    """Bounds are costly and several claims need them: compute each once per model."""
+    """Bounds are costly and several claims need them: compute each once per plant.
+
+    The bounds are a function of the plant's mechanical data and the values of the parameters
+    in it, nothing else, so designs that put one arm under different controllers (the shipped
+    Pelican specs) share them."""
+    plant = _plant_key(model)
     out = {}
     for name in names:
-        key = (model.sha256, model.file, name, rel_tol, max_boxes)
+        key = (plant, name, rel_tol, max_boxes)
         if key not in _CACHE:
             _CACHE[key] = el_bounds(model.plant.structure, model.numeric, (name,), rel_tol, max_boxes)[name]
         out[name] = _CACHE[key]
     return out
+
+
+def _plant_key(model: Model) -> tuple:
+    """What ``el_bounds`` reads: every field of the ELData, and the parameters that occur in it."""
+    el = _el(model)
+    data = (el.q, el.dq, el.D, el.V, el.R, el.B, el.F, el.C, el.g,
+            tuple(sorted(el.ranges.items(), key=lambda item: item[0].name)), el.friction_bound,
+            el.disturbance_bound)
+    used = set().union(*(as_sympy(part).free_symbols for part in (el.D, el.V, el.R, el.B, el.F, el.C, el.g)))
+    values = tuple(sorted(((p, v) for p, v in model.parameters.items() if p in used), key=lambda item: item[0].name))
+    return data, values
 
 
 def _el(model: Model) -> ELData:
