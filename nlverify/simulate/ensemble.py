@@ -46,10 +46,33 @@ class Ensemble:
         return self.X.shape[0]
 
 
-def choose_method(field: VectorizedField, t_final: float, requested: str = "auto") -> str:
+def choose_method(field: VectorizedField, t_final: float, requested: str = "auto",
+                  x0: np.ndarray | None = None, P: np.ndarray | None = None, t0: float = 0.0) -> str:
+    """``requested``, or for "auto" BDF when the loop is stiff over [0, t_final], else RK45.
+
+    Stiffness is judged from the Jacobian's eigenvalues at the equilibrium and at the initial
+    states ``x0`` (N, n) at time ``t0`` with parameters ``P`` (k, N): the equilibrium's alone may be undefined
+    (a norm in the law, Kelly's PID) or miss the fast modes of a far start, and an explicit
+    method then crawls (38 000 RK45 evaluations for a 12-run Pelican ensemble, 1 400 with BDF).
+    """
     if requested != "auto":
         return requested
-    return "BDF" if field.stiffness(t_final) > STIFF_THRESHOLD else "RK45"
+    stiffness = field.stiffness(t_final)
+    if x0 is not None and len(x0):
+        stiffness = max(stiffness, _initial_rate(field, x0, P, t0) * t_final)
+    return "BDF" if stiffness > STIFF_THRESHOLD else "RK45"
+
+
+def _initial_rate(field: VectorizedField, x0: np.ndarray, P: np.ndarray | None, t0: float) -> float:
+    """max |eigenvalue| of dF/dX over the initial states (0 where it is not finite)."""
+    N, n = x0.shape
+    with np.errstate(all="ignore"):
+        blocks = field.jacobian(t0, x0.T, np.zeros((0, N)) if P is None else P)  # (n*n, N)
+    J = blocks.T.reshape(N, n, n)
+    finite = np.isfinite(J).all(axis=(1, 2))
+    if not finite.any():
+        return 0.0
+    return float(np.max(np.abs(np.linalg.eigvals(J[finite]))))
 
 
 def integrate(field: VectorizedField, x0: np.ndarray, P: np.ndarray, equilibrium: np.ndarray,
@@ -67,7 +90,7 @@ def integrate(field: VectorizedField, x0: np.ndarray, P: np.ndarray, equilibrium
 
     x0 = np.asarray(x0, dtype=float)
     N, n = x0.shape
-    method = choose_method(field, t_final, method)
+    method = choose_method(field, t_final, method, x0, P, t_start)
     grid = np.linspace(0.0, t_final, samples)
     X = np.full((N, n, samples), np.nan)
     escaped = np.full(N, np.inf)
