@@ -218,6 +218,25 @@ def parse_expression(
     return expr
 
 
+def _segment(source: str, node: ast.AST) -> str | None:
+    """The source text of ``node``. A one-line source (the usual case) is sliced directly:
+    ``ast.get_source_segment`` splits the whole source into lines on every call, which made
+    parsing a long expression quadratic in its length."""
+    if "\n" in source or "\r" in source or getattr(node, "end_col_offset", None) is None:
+        return ast.get_source_segment(source, node)
+    return source[node.col_offset:node.end_col_offset]  # ASCII only: byte offsets are columns
+
+
+class _Where:
+    """A node's source text for a message, looked up only when a message is made."""
+
+    def __init__(self, source: str, node: ast.AST) -> None:
+        self.source, self.node = source, node
+
+    def __str__(self) -> str:
+        return _segment(self.source, self.node) or "a number"
+
+
 class _Builder:
     """Walks a parsed tree, refusing anything outside the whitelist."""
 
@@ -239,7 +258,7 @@ class _Builder:
         """Refuse a number too large (or not real) before anything is built on it."""
         if not value.is_number:
             return value
-        where = ast.get_source_segment(self.source, node) or "a number"
+        where = _Where(self.source, node)
         if value.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
             raise self.fail(f"{where} is not finite (a division by zero, or log(0)?)")
         if value.is_Rational:
@@ -298,7 +317,7 @@ class _Builder:
             raise self.fail("an integer literal has more than 256 bits")
         if isinstance(value, float) and node is not None:
             # the digits as written: '0.1000000000000000055511151231257827' is not 1/10
-            digits = ast.get_source_segment(self.source, node)
+            digits = _segment(self.source, node)
             if digits:
                 exact = _decimal_text(digits)
                 if exact is not None:
