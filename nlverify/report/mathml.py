@@ -14,6 +14,7 @@ from __future__ import annotations
 import html
 import re
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
@@ -91,8 +92,15 @@ def math_element(inner: str, *, block: bool = False) -> str:
 
 def expr_mathml(expr: sp.Basic) -> str:
     """The presentation MathML content (no ``<math>`` wrapper) of a sympy expression."""
+    return _expr_mathml(as_sympy(expr))
+
+
+# The printers are cached per expression: designs on one plant print the same equations, and
+# sympy's printers take milliseconds an expression. (sympy's == is structural: 1.0 is not 1.)
+@lru_cache(maxsize=4096)
+def _expr_mathml(expr: sp.Basic) -> str:
     # sympy writes the hyphen; typeset math uses the minus sign U+2212
-    out = _MATHML.doprint(as_sympy(expr)).replace("<mo>-</mo>", "<mo>−</mo>")
+    out = _MATHML.doprint(expr).replace("<mo>-</mo>", "<mo>−</mo>")
     out = _NEGATIVE_NUMBER.sub(r"<mrow><mo>−</mo><mn>\1</mn></mrow>", out)
     out = _tight_parens(out)
     # named entities (&InvisibleTimes;) as characters: the fragment stays well-formed XML too
@@ -143,7 +151,12 @@ def _unentity(match: re.Match) -> str:
 
 
 def expr_latex(expr: sp.Basic) -> str:
-    return _LATEX.doprint(as_sympy(expr))
+    return _expr_latex(as_sympy(expr))
+
+
+@lru_cache(maxsize=4096)
+def _expr_latex(expr: sp.Basic) -> str:
+    return _LATEX.doprint(expr)
 
 
 _SUBSCRIPTED = re.compile(r"^<msub>(<mi>[^<]*</mi>)(.*)</msub>$", re.S)
@@ -195,8 +208,14 @@ def parse_math(text: str, names: Mapping[str, sp.Symbol]) -> sp.Expr | None:
     """Spec text → sympy via the safe parser, or None when it is not an expression over ``names``."""
     if not isinstance(text, str) or not text.strip() or len(text) > 2000:
         return None
+    return _parse_math(text, frozenset(names.items()))
+
+
+@lru_cache(maxsize=8192)
+def _parse_math(text: str, names: frozenset) -> sp.Expr | None:
+    # cached: the HTML and the Markdown report read the same evidence strings
     try:
-        return parse_expression(text, names)
+        return parse_expression(text, dict(names))
     except SpecError:
         return None
     except (RecursionError, ValueError, TypeError):  # a pathological string is shown as text
