@@ -12,9 +12,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The reports' date is that of the last commit of what they are made from (the specs and the
+# program), not the clock: `make run` on an unchanged tree rewrites them byte for byte.
+# An explicit SOURCE_DATE_EPOCH wins; outside git the date is the clock's.
+REPORT_EPOCH := $(shell git log -1 --format=%ct -- specs nlverify 2>/dev/null)
+
 ## run: check every spec in specs/ and write the design reports to reports/ (the main job)
 run: $(STAMP)
-	$(BIN)/nlverify check specs/ --report reports/
+	SOURCE_DATE_EPOCH=$${SOURCE_DATE_EPOCH:-$(REPORT_EPOCH)} $(BIN)/nlverify check specs/ --report reports/
 
 ## test: the whole test suite
 test: $(STAMP)

@@ -15,7 +15,6 @@ ALLOWED = {
     "report/index.py": "the date in a report's footer (SOURCE_DATE_EPOCH fixes it)",
     "certify/sdp.py": "build and solve timings that benchmarks/bench_sos.py prints; never read by a verdict",
     "certify/search.py": "the same timings, summed per stage for the benchmark",
-    "claims/simulation.py": "the simulation's wall time in its evidence (to move to the result's seconds)",
 }
 
 CLOCKS = {"time", "perf_counter", "process_time", "monotonic", "perf_counter_ns", "process_time_ns",

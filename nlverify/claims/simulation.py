@@ -21,7 +21,6 @@ an inconsistency (an ``error``), not as a failure of the simulation claim.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -287,7 +286,6 @@ def check_simulation(model: Model, claim: Claim) -> Finding:
     loop = simulated_system(model)
     states = loop.states
     n = loop.n
-    started = time.perf_counter()
 
     rng = np.random.default_rng(opts["initial"].get("seed", 0))
     x0 = _initial_points(opts, rng)
@@ -370,7 +368,6 @@ def check_simulation(model: Model, claim: Claim) -> Finding:
         "solver": f"scipy solve_ivp {ens.method}" + (" (stiff: sparse analytic Jacobian)"
                                                      if ens.method in ("BDF", "Radau") else ""),
         "rhs_evaluations": ens.rhs_calls,
-        "simulation_seconds": f"{time.perf_counter() - started:.3g}",
         **evidence,
     }
     if failed.any():

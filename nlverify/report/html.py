@@ -105,7 +105,6 @@ def _claim_view(claim, names: Mapping, pictures: Sequence[Picture]) -> dict:
         "mark": STATUS_MARK[claim.status],
         "meaning": claim.status.meaning,
         "summary": claim.summary,
-        "seconds": f"{claim.seconds:.2f}",
         "note": featured.get("note"),
         "reason": featured.get("reason"),
         "counterexample": Markup(node_html(evidence_node(featured["counterexample"], names)))

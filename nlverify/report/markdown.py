@@ -101,8 +101,7 @@ def render_design_markdown(design: DesignResult, provenance: Provenance,
     for c in design.claims:
         featured, evidence = split_featured(c.evidence)
         out += ["", f"## Claim {c.id}", "",
-                f"**{STATUS_MARK[c.status]} {c.status.label}** · {c.kind} — {_escape(c.summary)}", "",
-                f"_checked in {c.seconds:.2f} s_"]
+                f"**{STATUS_MARK[c.status]} {c.status.label}** · {c.kind} — {_escape(c.summary)}"]
         if "note" in featured:
             out += ["", f"> {_escape(str(featured['note']))}"]
         if "reason" in featured:
