@@ -7,6 +7,8 @@ decided by the Routh–Hurwitz determinants, never by a floating-point eigenvalu
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import sympy as sp
 
@@ -58,6 +60,7 @@ def check_local_exponential_stability(model: Model, claim: Claim) -> Finding:
 _SIMPLIFY_OPS = 40  # simplify (trigsimp) costs seconds on the large entries of a three-link arm
 
 
+@lru_cache(maxsize=1024)  # designs on one arm share most entries (59 distinct of 156 shipped)
 def _tidy_constant(entry: sp.Expr) -> sp.Expr:
     """A Jacobian entry (a constant) brought to one fraction, its exact zeros made explicit.
 
