@@ -132,7 +132,12 @@ def _second_minimum(el: ELData, numeric: Callable, q_bar) -> list | None:
     for size in range(1, el.n + 1):
         for subset in combinations(range(el.n), size):
             shift = {el.q[i]: el.q[i] + 2 * sp.pi for i in subset}
-            if sp.simplify(V.xreplace(shift) - V) == 0:
+            difference = V.xreplace(shift) - V
+            # a point where the difference is proven non-zero shows that the shift is no symmetry,
+            # without simplify (0.6 s on a quartic spring chain, the usual non-periodic case)
+            if nonzero_somewhere([difference], el.q):
+                continue
+            if sp.simplify(difference) == 0:
                 return [as_sympy(q_bar[i]) + (2 * sp.pi if i in subset else 0) for i in range(el.n)]
     return None
 
