@@ -93,9 +93,11 @@ def compile_field(model: Model, sampled: Sequence[sp.Symbol] = ()) -> Vectorized
     J = loop.jacobian()
     rhs = compile_functions(model, F, states, sampled)
     jac = compile_functions(model, list(J), states, sampled)
-    try:
-        J0 = np.array(model.numeric(loop.at_equilibrium(J)).evalf(), dtype=float)
-        rates = tuple(float(abs(v)) for v in np.linalg.eigvals(J0)) if J0.size else ()
-    except (TypeError, ValueError, np.linalg.LinAlgError):
-        rates = ()  # a time-varying or non-smooth loop: no hint, the solver choice falls back
+    rates: tuple[float, ...] = ()  # a time-varying or non-smooth loop: no hint at X0
+    if not loop.time_varying:  # (evaluating J along X_d(t) only fails, slowly)
+        try:
+            J0 = np.array(model.numeric(loop.at_equilibrium(J)).evalf(), dtype=float)
+            rates = tuple(float(abs(v)) for v in np.linalg.eigvals(J0)) if J0.size else ()
+        except (TypeError, ValueError, np.linalg.LinAlgError):
+            pass
     return VectorizedField(n=len(states), rhs=rhs, jacobian=jac, linear_rates=rates)
