@@ -23,6 +23,7 @@ SUITE = [
     ("sum-of-squares, sin/cos recast", ["bench_sos_trig.py", "--budget", "30"]),
     ("tracking error dynamics", ["bench_tracking.py"]),
     ("start-up of a trivial check", ["bench_startup.py"]),
+    ("make run, per design", ["bench_make_run.py"]),
 ]
 
 
