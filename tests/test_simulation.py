@@ -259,10 +259,10 @@ def test_bad_option_through_the_cli_exits_2(tmp_path):
     assert "initial[0]" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_two_hundred_runs_of_a_four_state_loop_are_fast(tmp_path):
-    """Flexible joint (Eq. (27)) under a stabilizing state feedback: 200 runs x 20 s."""
-    import time
-
+def test_two_hundred_runs_of_a_four_state_loop_are_one_ensemble(tmp_path):
+    """Flexible joint (Eq. (27)) under a stabilizing state feedback: 200 runs x 20 s, integrated
+    as one stacked ODE: the right-hand side is called per step for all runs together, so its call
+    count is that of one integration, not 200 of them (counted, not timed: no wall clock here)."""
     spec = """
 [design]
 name = "fj"
@@ -283,11 +283,11 @@ radius = 100.0
 t_final = 20.0
 initial = { random = 200, box = [[-1, 1], [-1, 1], [-1, 1], [-1, 1]], seed = 1 }
 """
-    start = time.perf_counter()
     claim = one_claim(tmp_path, spec)
     assert claim.status is not Status.ERROR, claim.summary
     assert claim.evidence["runs"] == 200
-    assert time.perf_counter() - start < 10.0
+    # one run alone takes about 4000 calls (RK45, rtol 1e-7); run by run, 200 runs would take 800 000
+    assert claim.evidence["rhs_evaluations"] < 40_000
 
 
 # -- cross-checks against certificates proven by other claims -----------------------------------------
