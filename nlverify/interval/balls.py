@@ -360,10 +360,16 @@ class ArbEvaluator:
 
 
 class MatrixArbEvaluator:
-    """A sympy matrix evaluated entry by entry through one shared program (one cse over all entries)."""
+    """A sympy matrix evaluated entry by entry through one shared program (one cse over all entries).
+
+    With ``derivatives = 1`` the same program also yields every entry's gradient (exact
+    forward-mode rules, as ``TaylorArbEvaluator``): ``with_gradient`` returns the matrix and one
+    matrix of partial derivatives per variable, all over the given balls, with no symbolic
+    differentiation (sympy's ``diff`` of a three-link arm's inertia took most of its bound's time).
+    """
 
     def __init__(self, matrix: sp.MatrixBase, variables: Sequence[sp.Symbol], cse: bool = True,
-                 symmetric: bool = False) -> None:
+                 symmetric: bool = False, derivatives: int = 0) -> None:
         m = sp.Matrix(matrix)
         self.shape, self.variables, self.symmetric = m.shape, tuple(variables), symmetric
         rows, cols = m.shape
@@ -373,7 +379,10 @@ class MatrixArbEvaluator:
             self._cells = [(i, j) for i in range(rows) for j in range(i, cols)]
         else:
             self._cells = [(i, j) for i in range(rows) for j in range(cols)]
-        self.program = Program([m[i, j] for i, j in self._cells], self.variables, cse)
+        if derivatives not in (0, 1):
+            raise ValueError(f"derivatives must be 0 or 1, received {derivatives}")
+        self.derivatives = derivatives
+        self.program = Program([m[i, j] for i, j in self._cells], self.variables, cse, derivatives=derivatives)
 
     def _assemble(self, flat: list[arb]) -> list[list[arb]]:
         rows, cols = self.shape
@@ -385,10 +394,19 @@ class MatrixArbEvaluator:
         return out
 
     def __call__(self, values: Mapping[sp.Symbol, arb]) -> list[list[arb]]:
-        return self._assemble(self.program.run_mapping(values))
+        return self._assemble(self.program.run_mapping(values)[:len(self._cells)])
 
     def at(self, inputs: Sequence[arb]) -> list[list[arb]]:
-        return self._assemble(self.program.run(inputs))
+        return self._assemble(self.program.run(inputs)[:len(self._cells)])
+
+    def with_gradient(self, values: Mapping[sp.Symbol, arb]) -> tuple[list[list[arb]], list[list[list[arb]]]]:
+        """(M, [∂M/∂x for x in variables]) over ``values`` (needs ``derivatives = 1``)."""
+        if self.derivatives != 1:
+            raise ValueError("with_gradient needs an evaluator built with derivatives = 1")
+        flat = self.program.run_mapping(values)
+        m, k = len(self._cells), len(self.variables)
+        grads = flat[m:]
+        return self._assemble(flat[:m]), [self._assemble([grads[c * k + v] for c in range(m)]) for v in range(k)]
 
 
 def ball_matrix(matrix: sp.MatrixBase) -> list[list[arb]]:

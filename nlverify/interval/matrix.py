@@ -67,7 +67,7 @@ def matrix_min_eig_lower(M: Sequence[Sequence[arb]]) -> float:
     return -math.inf
 
 
-def centred_min_eig_lower(values: Mapping[sp.Symbol, arb], evals, slopes) -> float:
+def centred_min_eig_lower(values: Mapping[sp.Symbol, arb], matrix, gradient) -> float:
     """A sound lower bound of λ_min(M(q)) over the box ``values`` by a preconditioned centred form.
 
     Weyl's bound on the natural enclosure takes the first-order variation with absolute values;
@@ -79,17 +79,19 @@ def centred_min_eig_lower(values: Mapping[sp.Symbol, arb], evals, slopes) -> flo
     exact numbers, so it costs no rigour), SᵀAS has midpoint ≈ I; Weyl gives λ_min(SᵀAS) ≥ p, so
     M(q) − tI ⪰ p (SSᵀ)⁻¹, and λ_min(M(q)) ≥ t + p / λ_max(SᵀS) (p > 0) or t + p / λ_min(SᵀS)
     (p ≤ 0), with λ(SᵀS) enclosed by Gershgorin. Returns −inf when it cannot bound.
+
+    ``matrix(values)`` is M over balls (a callable, e.g. an ``interval.balls.MatrixArbEvaluator``)
+    and ``gradient`` the list of ∂M/∂x over the box, one per variable of ``values`` in order.
     """
     centre = {x: arb(float(b.mid())) for x, b in values.items()}
-    Mc = [[e(centre) for e in row] for row in evals]
+    Mc = matrix(centre)
     n = len(Mc)
     if not all(x.is_finite() for row in Mc for x in row):
         return -math.inf
     A = [row[:] for row in Mc]
     spread = np.zeros((n, n))
-    for x, slope in zip(values, slopes):
+    for x, G in zip(values, gradient):
         r = ball_upper(abs(values[x] - centre[x]))
-        G = [[e(values) for e in row] for row in slope]
         if not all(g.is_finite() for row in G for g in row):
             return -math.inf
         delta = arb(0, r)

@@ -219,7 +219,7 @@ def test_centred_bound_is_sound_on_small_boxes():
     import sympy as sp
     from flint import arb
 
-    from nlverify.interval.balls import ArbEvaluator
+    from nlverify.interval.balls import MatrixArbEvaluator
     from nlverify.interval.matrix import centred_min_eig_lower
 
     from nlverify.pipeline import load_spec
@@ -227,13 +227,13 @@ def test_centred_bound_is_sound_on_small_boxes():
     model = load_spec(SPECS / "three-link-pd-gravity.toml").model
     q2, q3 = model.plant.structure.q[1:]
     D = sp.Matrix(model.numeric(sp.Matrix(model.plant.structure.D)))
-    evals = [[ArbEvaluator(D[i, j], (q2, q3)) for j in range(3)] for i in range(3)]
-    slopes = [[[ArbEvaluator(D.diff(x)[i, j], (q2, q3)) for j in range(3)] for i in range(3)] for x in (q2, q3)]
+    evaluate = MatrixArbEvaluator(D, (q2, q3))
+    family = MatrixArbEvaluator(D, (q2, q3), derivatives=1)
     rng = np.random.default_rng(7)
     for _ in range(30):
         c2, c3, w = rng.uniform(0, 2 * np.pi), rng.uniform(0, 2 * np.pi), rng.uniform(1e-3, 0.3)
         box = {q2: arb(c2 - w).union(arb(c2 + w)), q3: arb(c3 - w).union(arb(c3 + w))}
-        lower = centred_min_eig_lower(box, evals, slopes)
+        lower = centred_min_eig_lower(box, evaluate, family.with_gradient(box)[1])
         pts = np.linspace(-w, w, 9)
         true_min = min(np.linalg.eigvalsh(_three_link_D(c2 + a, c3 + b))[0] for a in pts for b in pts)
         assert lower <= true_min + 1e-12

@@ -26,7 +26,7 @@ from flint import arb
 
 from nlverify.model.euler_lagrange import ELData, christoffel
 from nlverify.symbols.names import as_sympy
-from nlverify.interval.balls import ArbEvaluator, Unsupported
+from nlverify.interval.balls import ArbEvaluator, MatrixArbEvaluator, Unsupported
 from nlverify.interval.matrix import centred_min_eig_lower, matrix_min_eig_lower, point_min_eig
 from nlverify.interval.minimize import minimize
 from nlverify.interval.outward import ball_upper, round_down, round_up
@@ -111,10 +111,6 @@ def _identically_zero(e: sp.Expr) -> bool:
     return sp.simplify(e) == 0
 
 
-def _matrix_evaluators(matrix: sp.MatrixBase, variables) -> list[list[ArbEvaluator]]:
-    return [[ArbEvaluator(matrix[i, j], variables) for j in range(matrix.cols)] for i in range(matrix.rows)]
-
-
 def eigenvalue_bound(name: str, matrix: sp.MatrixBase, el: ELData, side: str, rel_tol: float,
                max_boxes: int, method: str) -> Bound:
     """Lower bound of inf λ_min(M) (side 'lower') or upper bound of sup λ_max(M) (side 'upper')."""
@@ -124,25 +120,25 @@ def eigenvalue_bound(name: str, matrix: sp.MatrixBase, el: ELData, side: str, re
         return Bound(name, side, 0.0, 0.0, "exact: the matrix is identically zero")
     try:
         domain = configuration_domain(list(matrix), el)
-        evals = _matrix_evaluators(matrix, tuple(domain))
+        evaluate = MatrixArbEvaluator(matrix, tuple(domain))
     except (Unbounded, Unsupported) as exc:
         return Bound(name, side, None, None, method, reason=str(exc))
-    slopes = None
+    with_gradient = None
     if all(e.is_polynomial(*domain) or not e.has(sp.Abs, sp.sign, sp.Piecewise, sp.Min, sp.Max)
            for e in matrix):
         try:  # the centred form needs the entries' derivatives (smooth entries only: no abs, sign, sat)
-            slopes = [_matrix_evaluators(matrix.diff(x), tuple(domain)) for x in domain]
-        except (Unsupported, ValueError, TypeError):
-            slopes = None
+            with_gradient = MatrixArbEvaluator(matrix, tuple(domain), derivatives=1).with_gradient
+        except Unsupported:
+            with_gradient = None
 
     def box_lower(values):
-        weyl = matrix_min_eig_lower([[e(values) for e in row] for row in evals])
-        if slopes is None:
-            return weyl
-        return max(weyl, centred_min_eig_lower(values, evals, slopes))
+        if with_gradient is None:
+            return matrix_min_eig_lower(evaluate(values))
+        M, gradient = with_gradient(values)
+        return max(matrix_min_eig_lower(M), centred_min_eig_lower(values, evaluate, gradient))
 
     def point(values):
-        return point_min_eig([[e(values) for e in row] for row in evals])
+        return point_min_eig(evaluate(values))
 
     lb, best, count = minimize(domain, box_lower, point, rel_tol, max_boxes)
     if not math.isfinite(lb):
