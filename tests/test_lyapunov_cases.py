@@ -65,9 +65,10 @@ def test_stored_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
     claim = json.loads(out.stdout)["designs"][0]["claims"][0]
     assert claim["status"] == "pass" and "no solver" in claim["evidence"]["checked"]
     original = cert.read_text()
-    # an edited Gram entry breaks the exact identity
+    # an edited Gram entry breaks the exact identity (in the first non-empty block of the decrease:
+    # a boundary certificate may leave decrease.gram itself 0 x 0)
     data = json.loads(original)
-    Q = data["grams"]["decrease.gram"]["Q"]
+    Q = next(g["Q"] for k, g in sorted(data["grams"].items()) if k.startswith("decrease.gram") and g["Q"])
     Q[0][0] = "7" if Q[0][0] != "7" else "8"
     cert.write_text(json.dumps(data))
     claim = _claim(spec)

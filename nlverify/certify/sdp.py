@@ -35,6 +35,7 @@ class SolverResult:
     grams: tuple[np.ndarray, ...] | None
     compile_seconds: float
     solve_seconds: float
+    iterations: int = 0           # interior-point iterations (for benchmarks: a count, not a clock)
 
     @property
     def usable(self) -> bool:
@@ -112,11 +113,13 @@ def solve(program: SOSProgram, data: SDPData, *, margin: float, relaxation: str 
     total = time.perf_counter() - t0
     compile_s = float(problem.compilation_time or 0.0)
     solve_s = total - compile_s
+    stats = problem.solver_stats
+    iterations = int(stats.num_iters or 0) if stats is not None else 0
     if c.value is None or any(Q is not None and Q.value is None for Q in grams):
-        return SolverResult(status, None, None, compile_s, solve_s)
+        return SolverResult(status, None, None, compile_s, solve_s, iterations)
     return SolverResult(status, np.array(c.value[:nc]) if nc else np.zeros(0),
                         tuple(np.zeros((0, 0)) if Q is None else np.array(Q.value) for Q in grams),
-                        compile_s, solve_s)
+                        compile_s, solve_s, iterations)
 
 
 _STATUS = {"Solved": "optimal", "AlmostSolved": "optimal_inaccurate", "PrimalInfeasible": "infeasible",
@@ -281,9 +284,9 @@ def _solve_direct(program: SOSProgram, data: SDPData, *, margin: float, relaxati
     status = _STATUS.get(name, name.lower())
     x = np.asarray(sol.x, dtype=float)
     if status not in ("optimal", "optimal_inaccurate", "user_limit") or x.size != nx or not np.all(np.isfinite(x)):
-        return SolverResult(status, None, None, compile_s, solve_s)
+        return SolverResult(status, None, None, compile_s, solve_s, int(sol.iterations))
     grams = []
     for k, m in enumerate(sizes):
         i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
         grams.append(x[tri(k, i, j)] if m else np.zeros((0, 0)))
-    return SolverResult(status, x[:nc].copy(), tuple(grams), compile_s, solve_s)
+    return SolverResult(status, x[:nc].copy(), tuple(grams), compile_s, solve_s, int(sol.iterations))

@@ -157,9 +157,9 @@ def _float_v(prog, lay, res) -> dict:
     return v
 
 
-def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="all") -> Found | None:
-    """Solve, round, verify one program. ``stage`` "interior" tries only the interior point on the
-    full bases, "rest" everything after it, "all" both (see the plan below)."""
+def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior=True) -> Found | None:
+    """Solve, round, verify one program (the plan below); ``interior=False`` skips the interior
+    point on the full bases."""
     t0 = time.perf_counter()
     prog, lay = build_program(loop, setup, fixed_v=fixed_v, level=level)
     data = assemble(prog)
@@ -179,33 +179,56 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="a
         anchor = 1e-4 / max(1.0, float(setup.shell[1]))
     # the anchors only steer the solver away from the trivial V = 0; the exact check asks > 0
     prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(anchor)) for grp in positive_sums(lay)]
-    # Plan: an interior point on the full bases; else the boundary point (margin 0), whose
-    # numerically-zero Gram diagonals name the face the solution lives on; then interior points of
-    # that face (reduced bases), which rounding survives. The exact check judges every one.
-    plan = [(MARGINS[0], False), (0.0, False)] + [(m, True) for m in MARGINS[1:]]
-    plan = {"all": plan, "interior": plan[:1], "rest": plan[1:]}[stage]
+    # Plan: the boundary point first (margin 0, full bases), rounded on its face (numerically zero
+    # Gram diagonals dropped). One solve settles the two common cases: no PSD point at all (solver
+    # status infeasible: then no margin > 0 is feasible either, so stop), or a boundary point that
+    # is proven at once — a program whose top-degree block is structurally singular (the chain,
+    # the quartic spec) has no interior point, so an interior attempt first could only fail. Else
+    # an interior point (margin 1e-3, full bases), which rounding survives when one exists; then
+    # the boundary point on the full bases (it seldom survives: last of the cheap candidates);
+    # then interior points of the boundary point's face (reduced bases). These are the candidates
+    # of the interior-first order, in another order; the exact check judges each one.
+    # (kind, margin, reduce orders): "again" rounds the boundary solution once more, no solve.
+    steps = [("boundary", 0.0, (True,)), ("interior", MARGINS[0], (False, True)), ("again", 0.0, (False,))]
+    steps += [("face", m, (False, True)) for m in MARGINS[1:]]
+    if not interior:  # LaSalle after a strict program without a boundary point: see search()
+        steps = [st for st in steps if st[0] != "interior"]
+    boundary = None  # the usable margin-0 solution
     reduced = None
-    for margin, on_face in plan:
-        if on_face and reduced is None:
-            break
+    for kind, margin, order in steps:
+        on_face = kind == "face"
+        if kind == "again" or on_face:
+            if boundary is None:
+                break  # no usable boundary point: nothing to round again, no face to reduce to
+            if on_face and reduced is None:
+                t0 = time.perf_counter()
+                face = _face(prog, boundary)
+                reduced = (face, assemble(face))
+                outcome.timings["build"] += time.perf_counter() - t0
         p, d = (reduced if on_face else (prog, data))
-        res = solve(p, d, margin=margin, relaxation=setup.relaxation)
-        outcome.solves += 1
-        outcome.timings["solve"] = outcome.timings.get("solve", 0.0) + res.solve_seconds + res.compile_seconds
         label = f"{tag}margin {margin:g}{' on the reduced face' if on_face else ''}"
+        if kind == "again":
+            res, label = boundary, label + " (the same boundary point on the full bases)"
+        else:
+            res = solve(p, d, margin=margin, relaxation=setup.relaxation)
+            outcome.solves += 1
+            outcome.timings["solve"] = outcome.timings.get("solve", 0.0) + res.solve_seconds + res.compile_seconds
         if not res.usable:
-            outcome.attempts.append(f"{label}: solver status {res.status}")
-            if margin == 0.0 and not on_face:
+            if kind == "boundary":
                 outcome.boundary_infeasible = True
-                break  # no boundary point either: the conditions are (numerically) infeasible
+                if res.status == "infeasible":  # a certificate that no PSD point exists
+                    outcome.attempts.append(f"{label}: solver status {res.status} (so no margin > 0 is "
+                                            "feasible either)")
+                    break
+            outcome.attempts.append(f"{label}: solver status {res.status}")
             continue  # an infeasible margin may only mean a singular face: try the face
+        if kind == "boundary":
+            boundary = res
         if lay.v_vars or lay.v_unknowns:
             outcome.best_v = _float_v(p, lay, res)
         elif fixed_v is not None and outcome.best_v is None:
             outcome.best_v = {e: float(c) for e, c in fixed_v.items()}
         tried = []
-        # a boundary point (margin 0) lives on a face: its reduced basis is the likelier rounding
-        order = (True, False) if margin == 0.0 and not on_face else (False, True)
         for den, reduce in [(d_, r) for r in order for d_ in DENOMINATORS]:
             t1 = time.perf_counter()
             cand = _candidate(p, lay, res, den, level, reduce)
@@ -222,11 +245,6 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="a
             tried.append(f"1/{den}{' (reduced basis)' if reduce else ''}: {verdict.problems[0]}")
         outcome.attempts.append(f"{label}: solver {res.status}; exact check failed after "
                                 f"rounding to denominators " + "; ".join(tried))
-        if margin == 0.0 and not on_face:
-            reduced = _face(p, res)
-            t0 = time.perf_counter()
-            reduced = (reduced, assemble(reduced))
-            outcome.timings["build"] += time.perf_counter() - t0
     return None
 
 
@@ -241,14 +259,14 @@ def search(loop: PolynomialLoop, setup: Setup) -> SearchOutcome:
         outcome.attempts.append("LaSalle (semidefinite V') is not tried: its ideal argument is not "
                                 "available for sin/cos-recast loops")
     # LaSalle's program (-V' SOS, no phi_dot) is mostly singular, so its interior attempt on the
-    # full bases is skipped when the strict program has no boundary point either: the boundary
-    # solve of LaSalle's program then settles a "no degree-d V" in one solve instead of two.
+    # full bases is skipped when the strict program has no boundary point either (a boundary point
+    # of LaSalle's program whose rounding fails goes straight to its face).
     strict_boundary = True
     for mode in modes:
         s = replace(setup, region=None, decrease=mode)
-        stage = "rest" if mode == "lasalle" and not strict_boundary else "all"
         outcome.boundary_infeasible = False
-        found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ", stage=stage)
+        found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ",
+                         interior=not (mode == "lasalle" and not strict_boundary))
         if found:
             outcome.found = found
             return outcome
