@@ -26,6 +26,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -37,7 +38,7 @@ from nlverify.certify.poly import frac_to_qq, lie_derivative, monomials_of_degre
 from nlverify.certify.program import CONST, SOSProgram
 from nlverify.certify.symmetry import loop_group, split_bases
 
-__all__ = ["Region", "Setup", "Layout", "build_program", "template_parts"]
+__all__ = ["Region", "Setup", "Layout", "build_program", "template_parts", "graph_facts_of"]
 
 
 @dataclass(frozen=True)
@@ -269,6 +270,15 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
     return prog, lay
 
 
+@lru_cache(maxsize=64)
+def graph_facts_of(loop: PolynomialLoop) -> tuple:
+    """``trig.graph_facts`` of a recast loop, memoized: a pure function of the loop (sympy work)
+    that every build of a program, and every exact re-check of a rounding, asks for again."""
+    from nlverify.certify.trig import graph_facts
+
+    return tuple(graph_facts(loop))
+
+
 _LAMBDA = re.compile(r"^(positivity|decrease)\.lambda\[([^\[\]]+\[[^\[\]]+\])\](\[[0-9, ]*\])$")
 _SIGMA = re.compile(r"^(positivity|decrease)\.sigma0?\[([^\[\]]+\[[^\[\]]+\])\]$")
 
@@ -291,10 +301,8 @@ def _graph_multipliers(prog: SOSProgram, lay: Layout, cname: str, poly: dict, lo
     ``graph_facts`` derives from the loop — a file cannot bring facts of its own."""
     if not loop.recast:
         return set()
-    from nlverify.certify.trig import graph_facts
-
     n = loop.n
-    facts = {f.name: f for f in graph_facts(loop)}
+    facts = {f.name: f for f in graph_facts_of(loop)}
     dp = max((sum(e) for e in support), default=2)
     out: set = set()
     lambdas: list = []   # (fact, exponent)

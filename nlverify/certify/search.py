@@ -46,6 +46,7 @@ class SearchOutcome:
     timings: dict = field(default_factory=dict)  # seconds, for benchmarks only: never a verdict
     boundary_infeasible: bool = False     # the last attempt's margin-0 solve had no solution
     solves: int = 0                       # SDP solves so far: the unit of the search budgets
+    iterations: int = 0                   # interior-point iterations of those solves (benchmarks)
 
 
 def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
@@ -147,6 +148,14 @@ def _candidate(prog, lay, res, den: int, level=None, reduce: bool = False) -> Ca
     return Candidate(v_terms, values, grams, level)
 
 
+def _fingerprint(cand: Candidate) -> tuple:
+    """Everything ``verify_candidate`` reads from a candidate, hashable: within one attempt (same
+    loop, setup and level) equal fingerprints mean equal verdicts, so a repeat is not re-checked."""
+    grams = tuple(sorted((name, np.asarray(basis).shape, np.asarray(basis).tobytes(), tuple(map(tuple, Q)))
+                         for name, (basis, Q) in cand.grams.items()))
+    return tuple(sorted(cand.v_terms.items())), tuple(sorted(cand.values.items())), grams, cand.level
+
+
 def _float_v(prog, lay, res) -> dict:
     v = {e: float(c) for e, c in lay.v_const.items()}
     for e, var in lay.v_vars:
@@ -195,6 +204,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
         steps = [st for st in steps if st[0] != "interior"]
     boundary = None  # the usable margin-0 solution
     reduced = None
+    checked: dict = {}  # fingerprint of every candidate verified so far -> its name
     for kind, margin, order in steps:
         on_face = kind == "face"
         if kind == "again" or on_face:
@@ -212,6 +222,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
         else:
             res = solve(p, d, margin=margin, relaxation=setup.relaxation)
             outcome.solves += 1
+            outcome.iterations += res.iterations
             outcome.timings["solve"] = outcome.timings.get("solve", 0.0) + res.solve_seconds + res.compile_seconds
         if not res.usable:
             if kind == "boundary":
@@ -232,6 +243,13 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
         for den, reduce in [(d_, r) for r in order for d_ in DENOMINATORS]:
             t1 = time.perf_counter()
             cand = _candidate(p, lay, res, den, level, reduce)
+            name = f"1/{den}{' (reduced basis)' if reduce else ''}"
+            key = _fingerprint(cand)
+            if key in checked:  # a coarser denominator (or the other basis) gave the same rationals
+                outcome.timings["exact"] = outcome.timings.get("exact", 0.0) + time.perf_counter() - t1
+                tried.append(f"{name}: the same rationals as {checked[key]}")
+                continue
+            checked[key] = name
             verdict = verify_candidate(loop, setup, cand, project=True)
             outcome.timings["exact"] = outcome.timings.get("exact", 0.0) + time.perf_counter() - t1
             if verdict.ok:
@@ -242,7 +260,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
                 if not lay.symmetry.trivial:
                     extra["symmetry"] = describe(lay.symmetry, p, len(lay.v_vars) if lay.v_vars else None)
                 return Found(setup, final, verdict, extra)
-            tried.append(f"1/{den}{' (reduced basis)' if reduce else ''}: {verdict.problems[0]}")
+            tried.append(f"{name}: {verdict.problems[0]}")
         outcome.attempts.append(f"{label}: solver {res.status}; exact check failed after "
                                 f"rounding to denominators " + "; ".join(tried))
     return None

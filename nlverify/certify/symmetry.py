@@ -165,9 +165,9 @@ def loop_group(loop, setup, fixed_v=None) -> SignGroup:
     if getattr(loop, "recast", ()):
         # a sin/cos recast loop: the graph facts (s^2 + c^2 = 1, the inequalities) must be
         # invariant too, so every monomial they use is fixed (e.g. 1 - cos and theta*sin)
-        from nlverify.certify.trig import graph_facts
+        from nlverify.certify.conditions import graph_facts_of
 
-        for fact in graph_facts(loop):
+        for fact in graph_facts_of(loop):
             fixed += list(fact.terms)
     region = setup.region
     if region is not None and region.box is not None:
