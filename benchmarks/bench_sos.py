@@ -4,6 +4,7 @@ correlative sparsity, SDSOS, DSOS).
 
     PYTHONPATH=. /work/venv/bin/python benchmarks/bench_sos.py [--max-n 10] [--budget 60]
         [--min-n 2] [--degrees 2,4] [--cones sos+csp,sos,sdsos,dsos] [--symmetry on|off|both] [--no-peer]
+    PYTHONPATH=. /work/venv/bin/python benchmarks/bench_sos.py --side-by-side 5,6,7 [--repeat 3]
 
 The sign-symmetry reduction (``certify.symmetry``) is on by default, as in ``nlverify check``;
 ``--symmetry both`` times every row with and without it (cone column "+sym").
@@ -12,6 +13,12 @@ The sign-symmetry reduction (``certify.symmetry``) is on by default, as in ``nlv
 problems (``benchmarks/peer_sumofsquares.py``: build + solve seconds and its status); its column
 reads "n/a" where it is not installed or the problem has no counterpart there (ROA, relaxations).
 A size whose previous (smaller) run exceeded ``--budget`` seconds is skipped and reported so.
+
+``--side-by-side`` compares the degree-4 chain (dense SOS, sign symmetry) with the strongest
+baseline, ``benchmarks/peer_handwritten.py``: the same program written by hand in cvxpy and solved
+once by Clarabel, float answer only. nlverify's total is its whole search (build + every solve +
+the exact proof); the hand-written total is construction + cvxpy compile + one solve. Each is the
+fastest of ``--repeat`` runs, the two interleaved (the machine is shared).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from nlverify.certify.conditions import Region, Setup
 from nlverify.certify.loop import loop_from_field
 from nlverify.certify.search import search
 
+from peer_handwritten import solve_handwritten
 from peer_sumofsquares import AVAILABLE as PEER, solve_peer
 
 
@@ -98,6 +106,34 @@ def run(name, loop, setup, peer_text="n/a"):
     return total
 
 
+def side_by_side(ns, repeat: int) -> None:
+    """nlverify's degree-4 chain search against the hand-written cvxpy + Clarabel program."""
+    print("| chain n, degree 4 | nlverify build / solve / exact s | nlverify total s | SDP solves "
+          "(iterations) | hand-written build / solve s | hand-written total s | ratio |")
+    print("|---|---|---|---|---|---|---|")
+    setup = Setup("GAS", "sos", 4)
+    for n in ns:
+        loop = chain(n)
+        ours, hand = None, None
+        for _ in range(repeat):  # interleaved: a load change on the shared machine hits both
+            t = time.perf_counter()
+            out = search(loop, setup)
+            total = time.perf_counter() - t
+            if ours is None or total < ours[0]:
+                ours = (total, out)
+            t = time.perf_counter()
+            r = solve_handwritten(n)
+            r["total"] = time.perf_counter() - t
+            if hand is None or r["total"] < hand["total"]:
+                hand = r
+        total, out = ours
+        tm = out.timings
+        ok = "proven" if out.found else "NOT proven"
+        print(f"| {n} ({ok}) | {tm.get('build', 0):.3f} / {tm.get('solve', 0):.3f} / {tm.get('exact', 0):.3f} | "
+              f"{total:.3f} | {out.solves} ({out.iterations}) | {hand['build']:.3f} / {hand['solve']:.3f} ({hand['status']}, "
+              f"{hand['iterations']} it.) | {hand['total']:.3f} | {total / hand['total']:.2f}x |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-n", type=int, default=10)
@@ -109,10 +145,16 @@ def main() -> None:
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--no-small", action="store_true", help="skip demo-2 and Van der Pol")
     ap.add_argument("--repeat", type=int, default=3, help="rows under 5 s: the fastest of this many runs")
+    ap.add_argument("--side-by-side", default=None, metavar="N,N,...",
+                    help="only the chain against the hand-written cvxpy + Clarabel program, at these n")
     args = ap.parse_args()
     global REPEAT
     REPEAT = max(1, args.repeat)
     search(chain(2), Setup("GAS", "sos", 2))  # warm-up: imports and first-call costs are not timed
+    if args.side_by_side:
+        solve_handwritten(2)  # the same warm-up for cvxpy
+        side_by_side([int(n) for n in args.side_by_side.split(",")], REPEAT)
+        return
     syms = {"on": (True,), "off": (False,), "both": (True, False)}[args.symmetry]
     cones = [(c.split("+")[0], "correlative" if c.endswith("+csp") else "none") for c in args.cones.split(",")]
     global PEER
