@@ -145,20 +145,29 @@ class _Rows:
         self.v.append(np.atleast_1d(np.asarray(vals, dtype=float)))
         self.b.append(rhs)
 
-    def block(self, A, rhs) -> None:
-        """Append the rows of a sparse matrix at once."""
-        A = sps.coo_matrix(A)
+    def block(self, rows, cols, vals, rhs) -> None:
+        """Append len(rhs) rows at once, given as triplets (rows counted from 0). No sparse
+        object per block: on small programs building those cost more than Clarabel's solve."""
         k = len(self.b)
-        self.r.append(A.row.astype(np.int64) + k)
-        self.c.append(A.col.astype(np.int64))
-        self.v.append(A.data.astype(float))
+        self.r.append(np.asarray(rows, dtype=np.int64) + k)
+        self.c.append(np.asarray(cols, dtype=np.int64))
+        self.v.append(np.asarray(vals, dtype=float))
         self.b.extend(np.asarray(rhs, dtype=float).tolist())
 
-    def matrix(self, nx: int) -> sps.csc_matrix:
-        if not self.b:
-            return sps.csc_matrix((0, nx))
-        return sps.csc_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
-                              shape=(len(self.b), nx))
+
+def _stack(families: list[_Rows], nx: int) -> tuple[sps.csc_matrix, np.ndarray]:
+    """The families' rows one under another, as one CSC matrix and its right-hand side."""
+    rows, cols, vals, b, at = [], [], [], [], 0
+    for fam in families:
+        rows += [r + at for r in fam.r]
+        cols += fam.c
+        vals += fam.v
+        b += fam.b
+        at += len(fam.b)
+    if not rows:
+        return sps.csc_matrix((at, nx)), np.array(b, dtype=float)
+    A = sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(at, nx))
+    return A, np.array(b, dtype=float)
 
 
 def _solve_direct(program: SOSProgram, data: SDPData, *, margin: float, relaxation: str,
@@ -196,12 +205,10 @@ def _solve_direct(program: SOSProgram, data: SDPData, *, margin: float, relaxati
             if m:
                 idx = np.arange(m * m)
                 full_to_x[data.gram_offsets[k]:data.gram_offsets[k] + m * m] = tri(k, idx % m, idx // m)
-        G = sps.coo_matrix(data.A_g)
-        C = sps.coo_matrix(data.A_c)
-        eq = sps.coo_matrix((np.concatenate([G.data, -C.data]),
-                             (np.concatenate([G.row, C.row]), np.concatenate([full_to_x[G.col], C.col]))),
-                            shape=(G.shape[0], nx))
-        zero.block(eq, data.b)
+        G = data.A_g.tocoo()
+        C = data.A_c.tocoo()
+        zero.block(np.concatenate([G.row, C.row]), np.concatenate([full_to_x[G.col], C.col]),
+                   np.concatenate([G.data, -C.data]), data.b)
     n_soc = 0
     for kind, k, first in aux:  # vectorized: a block of m has m(m-1)/2 pairs
         m = sizes[k]
@@ -218,21 +225,19 @@ def _solve_direct(program: SOSProgram, data: SDPData, *, margin: float, relaxati
             drow = 2 * p + np.concatenate([np.arange(m), iu, ju])       # Q_ii - sum_j T_ij >= margin
             dcol = np.concatenate([diag, t, t])
             dval = np.concatenate([-np.ones(m), np.ones(2 * p)])
-            nonneg.block(sps.coo_matrix((np.concatenate([vals, dval]),
-                                         (np.concatenate([rows, drow]), np.concatenate([cols, dcol]))),
-                                        shape=(2 * p + m, nx)),
+            nonneg.block(np.concatenate([rows, drow]), np.concatenate([cols, dcol]), np.concatenate([vals, dval]),
                          np.concatenate([np.zeros(2 * p), -margin * np.ones(m)]))
         else:  # Q - margin I = sum over pairs i < j of [[a, Q_ij], [Q_ij, c]] >= 0 placed at (i, j)
             a_idx, c_idx = first + pr, first + p + pr
             rows = np.concatenate([np.arange(m), iu, ju])
             cols = np.concatenate([diag, a_idx, c_idx])
             vals = np.concatenate([-np.ones(m), np.ones(2 * p)])
-            zero.block(sps.coo_matrix((vals, (rows, cols)), shape=(m, nx)), -margin * np.ones(m))
+            zero.block(rows, cols, vals, -margin * np.ones(m))
             # (a + c, 2 Q_ij, a - c) in the second-order cone, three rows per pair
             rows = np.concatenate([3 * pr, 3 * pr, 3 * pr + 1, 3 * pr + 2, 3 * pr + 2])
             cols = np.concatenate([a_idx, c_idx, q_off, a_idx, c_idx])
             vals = np.concatenate([-np.ones(p), -np.ones(p), -2 * np.ones(p), -np.ones(p), np.ones(p)])
-            soc.block(sps.coo_matrix((vals, (rows, cols)), shape=(3 * p, nx)), np.zeros(3 * p))
+            soc.block(rows, cols, vals, np.zeros(3 * p))
             n_soc += p
     psd_dims: list[int] = []
     r2 = np.sqrt(2.0)
@@ -244,8 +249,7 @@ def _solve_direct(program: SOSProgram, data: SDPData, *, margin: float, relaxati
             ii = np.concatenate([np.arange(j + 1) for j in range(m)])
             on = ii == jj
             t = len(ii)
-            psd.block(sps.coo_matrix((np.where(on, -1.0, -r2), (np.arange(t), tri(k, ii, jj))), shape=(t, nx)),
-                      np.where(on, -margin, 0.0))
+            psd.block(np.arange(t), tri(k, ii, jj), np.where(on, -1.0, -r2), np.where(on, -margin, 0.0))
             psd_dims.append(m)
     for k in program.nonneg:
         nonneg.add([k], [-1.0], 0.0)
@@ -261,8 +265,7 @@ def _solve_direct(program: SOSProgram, data: SDPData, *, margin: float, relaxati
         qv *= 1e-3
         for k, w in weights.items():
             qv[k] += scale * w
-    A = sps.vstack([zero.matrix(nx), nonneg.matrix(nx), soc.matrix(nx), psd.matrix(nx)]).tocsc()
-    b = np.array(zero.b + nonneg.b + soc.b + psd.b, dtype=float)
+    A, b = _stack([zero, nonneg, soc, psd], nx)
     cones = []
     if zero.b:
         cones.append(clarabel.ZeroConeT(len(zero.b)))
