@@ -189,23 +189,28 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
     # the anchors only steer the solver away from the trivial V = 0; the exact check asks > 0
     prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(anchor)) for grp in positive_sums(lay)]
     # Plan: the boundary point first (margin 0, full bases), rounded on its face (numerically zero
-    # Gram diagonals dropped). One solve settles the two common cases: no PSD point at all (solver
-    # status infeasible: then no margin > 0 is feasible either, so stop), or a boundary point that
-    # is proven at once — a program whose top-degree block is structurally singular (the chain,
-    # the quartic spec) has no interior point, so an interior attempt first could only fail. Else
-    # an interior point (margin 1e-3, full bases), which rounding survives when one exists; then
-    # the boundary point on the full bases (it seldom survives: last of the cheap candidates);
+    # Gram diagonals dropped) to the coarsest denominator. One solve settles the two common cases:
+    # no PSD point at all (solver status infeasible: then no margin > 0 is feasible either, so
+    # stop), or a boundary point that is proven at once — a program whose top-degree block is
+    # structurally singular (the chain, the quartic spec) has no interior point, so an interior
+    # attempt first could only fail, and its boundary point is rational on its face (the chain's:
+    # every Gram matrix 0). Else an interior point (margin 1e-3, full bases), which rounding
+    # survives when one exists; then the boundary point's other roundings (finer denominators,
+    # full bases: they seldom survive, as rounding pushes a singular Gram matrix off the cone);
     # then interior points of the boundary point's face (reduced bases). These are the candidates
     # of the interior-first order, in another order; the exact check judges each one.
-    # (kind, margin, reduce orders): "again" rounds the boundary solution once more, no solve.
-    steps = [("boundary", 0.0, (True,)), ("interior", MARGINS[0], (False, True)), ("again", 0.0, (False,))]
-    steps += [("face", m, (False, True)) for m in MARGINS[1:]]
+    # (kind, margin, roundings): "again" rounds the boundary solution once more, with no solve.
+    both = [(den, reduce) for reduce in (False, True) for den in DENOMINATORS]
+    reduced_first = [(den, True) for den in DENOMINATORS] + [(den, False) for den in DENOMINATORS]
+    steps = [("boundary", 0.0, reduced_first[:1]), ("interior", MARGINS[0], both),
+             ("again", 0.0, reduced_first[1:])]
+    steps += [("face", m, both) for m in MARGINS[1:]]
     if not interior:  # LaSalle after a strict program without a boundary point: see search()
         steps = [st for st in steps if st[0] != "interior"]
     boundary = None  # the usable margin-0 solution
     reduced = None
     checked: dict = {}  # fingerprint of every candidate verified so far -> its name
-    for kind, margin, order in steps:
+    for kind, margin, roundings in steps:
         on_face = kind == "face"
         if kind == "again" or on_face:
             if boundary is None:
@@ -218,7 +223,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
         p, d = (reduced if on_face else (prog, data))
         label = f"{tag}margin {margin:g}{' on the reduced face' if on_face else ''}"
         if kind == "again":
-            res, label = boundary, label + " (the same boundary point on the full bases)"
+            res, label = boundary, label + " (the same boundary point, its other roundings)"
         else:
             res = solve(p, d, margin=margin, relaxation=setup.relaxation)
             outcome.solves += 1
@@ -240,7 +245,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
         elif fixed_v is not None and outcome.best_v is None:
             outcome.best_v = {e: float(c) for e, c in fixed_v.items()}
         tried = []
-        for den, reduce in [(d_, r) for r in order for d_ in DENOMINATORS]:
+        for den, reduce in roundings:
             t1 = time.perf_counter()
             cand = _candidate(p, lay, res, den, level, reduce)
             name = f"1/{den}{' (reduced basis)' if reduce else ''}"
