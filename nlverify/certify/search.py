@@ -254,7 +254,7 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior
                 outcome.timings["exact"] = outcome.timings.get("exact", 0.0) + time.perf_counter() - t1
                 tried.append(f"{name}: the same rationals as {checked[key]}")
                 continue
-            checked[key] = name
+            checked[key] = f"{name} at margin {margin:g}{' on the reduced face' if on_face else ''}"
             verdict = verify_candidate(loop, setup, cand, project=True)
             outcome.timings["exact"] = outcome.timings.get("exact", 0.0) + time.perf_counter() - t1
             if verdict.ok:
