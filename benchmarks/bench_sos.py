@@ -17,13 +17,15 @@ A size whose previous (smaller) run exceeded ``--budget`` seconds is skipped and
 ``--side-by-side`` compares the degree-4 chain (dense SOS, sign symmetry) with the strongest
 baseline, ``benchmarks/peer_handwritten.py``: the same program written by hand in cvxpy and solved
 once by Clarabel, float answer only. nlverify's total is its whole search (build + every solve +
-the exact proof); the hand-written total is construction + cvxpy compile + one solve. Each is the
-fastest of ``--repeat`` runs, the two interleaved (the machine is shared).
+the exact proof); the hand-written total is construction + cvxpy compile + one solve. Both are
+run ``--repeat`` times, interleaved and alternating which goes first (the machine is shared); the
+table gives the fastest run of each with its split, and the median totals.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import sympy as sp
@@ -107,31 +109,37 @@ def run(name, loop, setup, peer_text="n/a"):
 
 
 def side_by_side(ns, repeat: int) -> None:
-    """nlverify's degree-4 chain search against the hand-written cvxpy + Clarabel program."""
-    print("| chain n, degree 4 | nlverify build / solve / exact s | nlverify total s | SDP solves "
-          "(iterations) | hand-written build / solve s | hand-written total s | ratio |")
-    print("|---|---|---|---|---|---|---|")
+    """nlverify's degree-4 chain search against the hand-written cvxpy + Clarabel program: the
+    fastest run of each (its split), the median total of each, and both ratios."""
+    print("| chain n, degree 4 | nlverify build / solve / exact s | SDP solves (iterations) | "
+          "hand-written build / solve s | best total s: nlverify / hand-written | ratio | "
+          "median total s | ratio |")
+    print("|---|---|---|---|---|---|---|---|")
     setup = Setup("GAS", "sos", 4)
     for n in ns:
         loop = chain(n)
-        ours, hand = None, None
-        for _ in range(repeat):  # interleaved: a load change on the shared machine hits both
-            t = time.perf_counter()
-            out = search(loop, setup)
-            total = time.perf_counter() - t
-            if ours is None or total < ours[0]:
-                ours = (total, out)
-            t = time.perf_counter()
-            r = solve_handwritten(n)
-            r["total"] = time.perf_counter() - t
-            if hand is None or r["total"] < hand["total"]:
-                hand = r
-        total, out = ours
+        ours, hand = [], []
+        for k in range(repeat):  # interleaved, alternating who goes first: load changes hit both
+            for who in ((0, 1) if k % 2 == 0 else (1, 0)):
+                t = time.perf_counter()
+                if who == 0:
+                    out = search(loop, setup)
+                    ours.append((time.perf_counter() - t, out))
+                else:
+                    r = solve_handwritten(n)
+                    r["total"] = time.perf_counter() - t
+                    hand.append(r)
+        total, out = min(ours, key=lambda x: x[0])
+        best_hand = min(hand, key=lambda r: r["total"])
+        med_ours = statistics.median(x[0] for x in ours)
+        med_hand = statistics.median(r["total"] for r in hand)
         tm = out.timings
         ok = "proven" if out.found else "NOT proven"
         print(f"| {n} ({ok}) | {tm.get('build', 0):.3f} / {tm.get('solve', 0):.3f} / {tm.get('exact', 0):.3f} | "
-              f"{total:.3f} | {out.solves} ({out.iterations}) | {hand['build']:.3f} / {hand['solve']:.3f} ({hand['status']}, "
-              f"{hand['iterations']} it.) | {hand['total']:.3f} | {total / hand['total']:.2f}x |", flush=True)
+              f"{out.solves} ({out.iterations}) | {best_hand['build']:.3f} / {best_hand['solve']:.3f} "
+              f"({best_hand['status']}, {best_hand['iterations']} it.) | {total:.3f} / {best_hand['total']:.3f} | "
+              f"{total / best_hand['total']:.2f}x | {med_ours:.3f} / {med_hand:.3f} | {med_ours / med_hand:.2f}x |",
+              flush=True)
 
 
 def main() -> None:
