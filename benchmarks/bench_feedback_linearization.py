@@ -27,9 +27,9 @@ from sympy.core.cache import clear_cache
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from nlverify.model.system import symbol  # noqa: E402
-from nlverify.theory.lie import _lie_derivative  # noqa: E402
-from nlverify.theory.feedback_linearization import (  # noqa: E402
+from nlverify.symbols.names import symbol
+from nlverify.theory.feedback_linearization.lie import _lie_derivative  # noqa: E402
+from nlverify.theory.feedback_linearization.conditions import (  # noqa: E402
     AffineSystem,
     feedback_linearization,
     io_linearization,
@@ -73,7 +73,7 @@ def timed(fn):
 
 def example_1() -> None:
     from nlverify.pipeline import verify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = load_spec(ROOT / "specs" / "flexible-joint.toml")
     claim = [c_ for c_ in spec.claims if c_.kind == "feedback_linearizable"]

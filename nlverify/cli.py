@@ -12,8 +12,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from nlverify import __version__
-from nlverify.report.model import ExitCode
+from nlverify.version import __version__
+from nlverify.results import ExitCode
 
 app = typer.Typer(
     name="nlverify",
@@ -55,7 +55,7 @@ def _spec_files(paths: list[Path]) -> list[Path]:
     if missing:
         typer.echo(f"nlverify: no such file or folder: {missing[0]}", err=True)
         raise typer.Exit(int(ExitCode.SPEC_OR_USAGE_ERROR))
-    from nlverify.pipeline import collect_spec_files  # imports every engine: only when needed
+    from nlverify.pipeline import collect_spec_files  # imports sympy: only when needed
 
     files = collect_spec_files(paths)
     if not files:
@@ -90,19 +90,24 @@ def check(
     """
     files = _spec_files(paths)  # usage errors first, before the engines are imported
     from nlverify.pipeline import verify_files
-    from nlverify.report.json_report import render_json
-    from nlverify.report.junit import render_junit
     from nlverify.report.terminal import render_table, safe_text
 
-    report = verify_files(files, document=report_dir is not None, timeout=timeout)
+    describe = None
+    if report_dir is not None:
+        from nlverify.report.document import describe_model as describe
+    report = verify_files(files, describe=describe, timeout=timeout)
     for design in report.designs:
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {safe_text(design.spec_error)}", err=True)
     if output_format is OutputFormat.json:
+        from nlverify.report.json_report import render_json
+
         typer.echo(render_json(report))
     else:
         typer.echo(render_table(report))
     if junit is not None:
+        from nlverify.report.junit import render_junit
+
         try:
             junit.parent.mkdir(parents=True, exist_ok=True)
             junit.write_text(render_junit(report), encoding="utf-8")
@@ -141,7 +146,9 @@ def report(
     """
     from nlverify.pipeline import verify_files
 
-    result = verify_files(_spec_files(paths), document=True, timeout=timeout)
+    from nlverify.report.document import describe_model
+
+    result = verify_files(_spec_files(paths), describe=describe_model, timeout=timeout)
     for design in result.designs:
         if design.spec_error is not None:
             typer.echo(f"nlverify: spec error: {design.spec_error}", err=True)
@@ -164,7 +171,7 @@ def certify(
     """
     from nlverify.claims.lyapunov import certify_spec
     from nlverify.errors import SpecError
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     failed = False
     for path in _spec_files(paths):

@@ -9,18 +9,30 @@ from __future__ import annotations
 import signal
 import time
 import traceback
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
-from nlverify import __version__
-from nlverify.claims.registry import Claim, Finding, lookup
+from nlverify.version import __version__
+from nlverify.claims.registry import TABLE, Finding, lookup
+from nlverify.spec.loader import Claim
 from nlverify.errors import SpecError
-from nlverify.report.model import ClaimResult, DesignResult, Report, Status
-from nlverify.spec.loader import Spec, load_spec
+from nlverify.results import ClaimResult, DesignResult, Report, Status
+from nlverify.spec.loader import Spec, read_spec
 
-__all__ = ["status_of", "check_claim", "verify_spec", "verify_file", "verify_files", "collect_spec_files",
-           "ClaimTimeout"]
+__all__ = ["load_spec", "status_of", "check_claim", "verify_spec", "verify_file", "verify_files",
+           "collect_spec_files", "ClaimTimeout"]
+
+
+#: Prepares what a design report shows of a model (``report.document.describe_model``).
+Describe = Callable[[Any], Any]
+
+
+def load_spec(path: Path | str, display: str | None = None) -> Spec:
+    """Read and validate one spec file with every claim kind nlverify knows; ``SpecError`` on bad input."""
+    return read_spec(path, display, kinds=TABLE)
 
 
 class ClaimTimeout(BaseException):
@@ -102,6 +114,7 @@ def check_claim(spec: Spec, claim: Claim, *, timeout: float | None = None) -> Cl
         if finding.reason and finding.holds is None:
             evidence.setdefault("reason", finding.reason)
         artifacts = finding.artifacts
+        certificates = tuple(replace(c, claim=claim.id) for c in finding.certificates)
         if finding.inconsistency is not None:
             status, summary = Status.ERROR, f"inconsistency: {finding.inconsistency} (please report this with the spec)"
     except ClaimTimeout:
@@ -109,32 +122,29 @@ def check_claim(spec: Spec, claim: Claim, *, timeout: float | None = None) -> Cl
         status = Status.INCONCLUSIVE
         summary = f"stopped by --timeout after {timeout:g} s, before the engine reached a verdict"
         evidence = {"reason": "stopped by --timeout"}
-        artifacts = {}
+        artifacts, certificates = {}, ()
     except Exception as exc:  # an engine bug must not take the other claims down
         status = Status.ERROR
         summary = f"internal error: {type(exc).__name__}: {exc} (please report this with the spec)"
         evidence = {"traceback": traceback.format_exc(limit=8)}
-        artifacts = {}
+        artifacts, certificates = {}, ()
     return ClaimResult(id=claim.id, kind=claim.kind, status=status, summary=summary,
-                       evidence=evidence, seconds=time.perf_counter() - start, artifacts=artifacts)
+                       evidence=evidence, seconds=time.perf_counter() - start, artifacts=artifacts,
+                       certificates=certificates if status is Status.PASS else ())
 
 
-def verify_spec(spec: Spec, *, document: bool = False, timeout: float | None = None) -> DesignResult:
-    """Check every claim; with ``document``, also prepare what a design report shows of the model."""
+def verify_spec(spec: Spec, *, describe: Describe | None = None, timeout: float | None = None) -> DesignResult:
+    """Check every claim; with ``describe`` (the report's ``describe_model``), also prepare what a
+    design report shows of the model (handed in, so the pipeline does not depend on the report)."""
     model = spec.model
     prepared = None
-    if document:
-        from nlverify.report.document import describe_model
-
+    if describe is not None:
         try:
-            prepared = describe_model(model)
+            prepared = describe(model)
         except Exception:  # the report then lacks its equations; the verdicts must not suffer
             prepared = None
     claims = tuple(check_claim(spec, claim, timeout=timeout) for claim in spec.claims)
     if any("ensemble" in c.artifacts for c in claims):
-        # simulated runs must not contradict a certificate another claim proved (else: error)
-        from nlverify.simulate.crosscheck import cross_check
-
         claims = cross_check(model, claims)
     return DesignResult(
         name=model.design.name, file=model.file, title=model.design.title,
@@ -142,7 +152,44 @@ def verify_spec(spec: Spec, *, document: bool = False, timeout: float | None = N
     )
 
 
-def verify_file(path: Path, display: str | None = None, *, document: bool = False,
+def cross_check(model, claims: tuple[ClaimResult, ...]) -> tuple[ClaimResult, ...]:
+    """Simulated runs must not contradict a certificate another claim proved: a contradiction
+    turns the simulation claim into an ``error`` (one of the two results is wrong). Runs with
+    sampled parameters are not checked: a certificate holds for the nominal values."""
+    from nlverify.simulate.crosscheck import check_certificate
+
+    certificates = [c for result in claims for c in result.certificates]
+    if not certificates:
+        return claims
+    out = []
+    for result in claims:
+        if "ensemble" not in result.artifacts or result.status is Status.ERROR:
+            out.append(result)
+            continue
+        evidence = dict(result.evidence)
+        if result.artifacts.get("sampled"):
+            evidence["cross_check"] = ("not cross-checked against the certificates of claims "
+                                       + ", ".join(dict.fromkeys(c.claim for c in certificates))
+                                       + ": parameters are sampled, and a certificate holds for the nominal values")
+            out.append(replace(result, evidence=evidence))
+            continue
+        artifacts = dict(result.artifacts)
+        status, summary = result.status, result.summary
+        for cert in certificates:
+            checked = check_certificate(model, artifacts["ensemble"], artifacts.get("trace"), cert)
+            if checked is None:
+                continue
+            evidence[f"cross_check_{cert.claim}"] = checked.evidence
+            if checked.trace is not None:
+                artifacts["trace"] = checked.trace
+            if not checked.consistent:
+                status, summary = Status.ERROR, checked.summary
+                break
+        out.append(replace(result, status=status, summary=summary, evidence=evidence, artifacts=artifacts))
+    return tuple(out)
+
+
+def verify_file(path: Path, display: str | None = None, *, describe: Describe | None = None,
                 timeout: float | None = None) -> DesignResult:
     """Check one spec file; a spec error becomes a result with ``spec_error`` set."""
     display = display or str(path)
@@ -157,7 +204,7 @@ def verify_file(path: Path, display: str | None = None, *, document: bool = Fals
         return DesignResult(name=path.stem, file=display, title=path.stem,
                             spec_error=f"{display}: internal error while reading the spec: "
                                        f"{type(exc).__name__}: {exc} (please report this with the spec)")
-    return verify_spec(spec, document=document, timeout=timeout)
+    return verify_spec(spec, describe=describe, timeout=timeout)
 
 
 def collect_spec_files(paths: Iterable[Path]) -> list[Path]:
@@ -171,7 +218,7 @@ def collect_spec_files(paths: Iterable[Path]) -> list[Path]:
     return files
 
 
-def verify_files(paths: Iterable[Path], *, document: bool = False, timeout: float | None = None) -> Report:
+def verify_files(paths: Iterable[Path], *, describe: Describe | None = None, timeout: float | None = None) -> Report:
     """Check every spec; ``timeout`` stops any one claim after that many seconds (inconclusive)."""
     return Report(version=__version__,
-                  designs=tuple(verify_file(p, document=document, timeout=timeout) for p in paths))
+                  designs=tuple(verify_file(p, describe=describe, timeout=timeout) for p in paths))

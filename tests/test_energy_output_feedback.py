@@ -14,10 +14,12 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
-from nlverify.spec.loader import load_spec
-from nlverify.theory import energy_regions as R
+from nlverify.pipeline import load_spec
+from nlverify.theory.regions import prove_regional, whitening
+from nlverify.theory.regions.coordinates import article_coordinates, jacobian_at_zero, transformed_field
+from nlverify.theory.regions.quadratic_v import quadratic_v
+from nlverify.theory.regions.uub_system import friction_bound_holds, uub_system
 from nlverify.budget import Budget
 from nlverify.interval.boxes import Region
 
@@ -54,26 +56,21 @@ def _spec(tmp_path, controller, options="", plant=""):
     return load_spec(path)
 
 
-def _finding(spec):
-    claim = spec.claims[0]
-    return lookup(claim.kind).check(spec.model, claim)
-
-
 # -- the loop in the article's coordinates, against the hand derivation ----------------------------
 def test_observer_field_matches_hand_derivation(tmp_path):
     # m l^2 q'' = u - m g l sin q, u = -kd e_hat' - kp e_hat + m g l sin(q_d);
     # e_hat' = w + ld (e - e_hat), w' = lp (e - e_hat), so e_hat'' = lp (e - e_hat) + ld (e' - e_hat')
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40))
-    coords = R.article_coordinates(spec.model)
+    coords = article_coordinates(spec.model)
     e, de, eh, deh = coords.xi
     q_d = sp.Rational(1, 2)
     hand = sp.Matrix([de, (-8 * deh - 40 * eh + 20 * sp.sin(q_d) - 20 * sp.sin(q_d + e)) / 2,
                       deh, 400 * (e - eh) + 40 * (de - deh)])
-    F = R.transformed_field(spec.model, coords)
+    F = transformed_field(spec.model, coords)
     assert all(sp.simplify(a - b) == 0 for a, b in zip(F, hand))
     # the derivative the proof bounds is V' = 2 x'P F for the x'Px it proves positive definite
-    A = R.jacobian_at_zero(F, coords.xi)
-    Q = R.quadratic_v(A, coords.xi)
+    A = jacobian_at_zero(F, coords.xi)
+    Q = quadratic_v(A, coords.xi)
     x = sp.Matrix(coords.xi)
     vdot = sum(sp.diff(Q.V, s) * f for s, f in zip(coords.xi, hand))
     assert sp.expand(vdot - 2 * (x.T * sp.Matrix(Q.P) * F)[0]) == 0
@@ -83,13 +80,13 @@ def test_pi2d_field_matches_hand_derivation(tmp_path):
     # u = -kp q~ - kd theta + v, theta = qc + b q, qc' = -a theta, v' = -ki (q~ - theta);
     # in (q~, q', theta, z = v - u*): theta' = -a theta + b q', z' = -ki (q~ - theta)
     spec = _spec(tmp_path, PI2D.format(kp=90, b=60))
-    coords = R.article_coordinates(spec.model)
+    coords = article_coordinates(spec.model)
     qt, dq, th, z = coords.xi
     q_d = sp.Rational(1, 2)
     u_star = 20 * sp.sin(q_d)
     hand = sp.Matrix([dq, (-90 * qt - 8 * th + z + u_star - 20 * sp.sin(q_d + qt)) / 2,
                       -100 * th + 60 * dq, -4 * (qt - th)])
-    F = R.transformed_field(spec.model, coords)
+    F = transformed_field(spec.model, coords)
     assert all(sp.simplify(a - b) == 0 for a, b in zip(F, hand))
 
 
@@ -97,7 +94,7 @@ def test_uub_nominal_loop_and_input_matrix_by_hand(tmp_path):
     # without u* the plant sees delta = -m g l sin(q_d) - F - T through 1/(m l^2) in e''
     plant = 'friction = ["0.3*dq + 0.2*sign(dq)"]\nfriction_bound = [0.2, 0.3]\ndisturbance_bound = 0.25'
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), plant=plant)
-    sys_ = R.uub_system(spec.model, drop_compensation=True)
+    sys_ = uub_system(spec.model, drop_compensation=True)
     e, de, eh, deh = sys_.coords.xi
     nominal = (-8 * deh - 40 * eh + 20 * sp.sin(sp.Rational(1, 2)) - 20 * sp.sin(sp.Rational(1, 2) + e)) / 2
     assert sp.simplify(sys_.F0[1] - nominal) == 0  # the friction is taken out (it is a bounded input)
@@ -109,9 +106,9 @@ def test_uub_nominal_loop_and_input_matrix_by_hand(tmp_path):
 
 
 # -- LAS: proven, and designs that must not pass -----------------------------------------------
-def test_observer_las_on_a_ball(tmp_path):
+def test_observer_las_on_a_ball(tmp_path, check_claim):
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'property = "LAS"\nregion = { ball = 0.5 }')
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is True, f.reason
     assert "quadratic V" in f.evidence["template"] and "Proposition 8" in f.summary
     # the proven level set lies inside the stated ball: c <= lambda_min(P) r^2
@@ -119,25 +116,25 @@ def test_observer_las_on_a_ball(tmp_path):
     assert float(sp.Rational(f.evidence["level"])) <= np.linalg.eigvalsh(P).min() * 0.25 * (1 + 1e-12)
 
 
-def test_pi2d_las_on_a_box(tmp_path):
+def test_pi2d_las_on_a_box(tmp_path, check_claim):
     spec = _spec(tmp_path, PI2D.format(kp=90, b=60), 'region = { box = [0.2, 1, 1, 1] }')
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is True, f.reason
     assert "Proposition 7" in f.summary
 
 
-def test_unstable_observer_gains_never_pass(tmp_path):
+def test_unstable_observer_gains_never_pass(tmp_path, check_claim):
     # slow observer: e_hat'' = lp (e - e_hat) + ld (e' - e_hat') with lp = ld = 1 and kd = 8 makes the
     # linearization unstable (checked below independently from the characteristic polynomial)
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=1, ld=1), 'region = { ball = 0.1 }')
-    A = R.jacobian_at_zero(R.transformed_field(spec.model, R.article_coordinates(spec.model)),
-                           R.article_coordinates(spec.model).xi)
+    A = jacobian_at_zero(transformed_field(spec.model, article_coordinates(spec.model)),
+                           article_coordinates(spec.model).xi)
     assert max(np.linalg.eigvals(np.array(A.evalf(), dtype=float)).real) > 0
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is None and "not Hurwitz" in f.reason
 
 
-def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
+def test_certified_level_set_excludes_a_second_equilibrium(tmp_path, check_claim):
     # kp = 5 < m g l = 20: the compensated loop has a second equilibrium e* with
     # 5 e* + 20 (sin(q_d + e*) - sin(q_d)) = 0; a region containing it cannot be in the region of attraction
     def residual(e):
@@ -146,7 +143,7 @@ def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
     e_star = brentq(residual, 2.0, 3.5)  # about 2.886, with e_hat = e and zero rates
     spec = _spec(tmp_path, OBSERVER.format(kp=5, lp=400, ld=40),
                  f'region = {{ box = [{abs(e_star) + 0.1:.3f}, 1, {abs(e_star) + 0.1:.3f}, 1] }}\nmax_boxes = 4000')
-    f = _finding(spec)
+    f = check_claim(spec)
     # the region may hold e*, but a sound certificate's level set cannot: V(x*) > c
     if f.holds:
         P = sp.Matrix([[sp.Rational(v) for v in row] for row in f.evidence["P"]])
@@ -154,14 +151,14 @@ def test_certified_level_set_excludes_a_second_equilibrium(tmp_path):
         assert (x_star.T * P * x_star)[0] > sp.Rational(f.evidence["level"])
 
 
-def test_coulomb_friction_refuses_las(tmp_path):
+def test_coulomb_friction_refuses_las(tmp_path, check_claim):
     plant = 'friction = ["0.2*sign(dq)"]\nfriction_bound = [0.2, 0]'
-    f = _finding(_spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'region = { ball = 0.2 }', plant))
+    f = check_claim(_spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'region = { ball = 0.2 }', plant))
     assert f.holds is None and "Coulomb" in f.reason
 
 
-def test_gas_is_not_claimed(tmp_path):
-    f = _finding(_spec(tmp_path, PI2D.format(kp=90, b=60), 'property = "GAS"'))
+def test_gas_is_not_claimed(tmp_path, check_claim):
+    f = check_claim(_spec(tmp_path, PI2D.format(kp=90, b=60), 'property = "GAS"'))
     assert f.holds is None and "semiglobal" in f.summary
 
 
@@ -196,10 +193,9 @@ def _uub_loop(T: float):
 
 
 @pytest.mark.slow
-def test_uub_bound_is_consistent_with_simulation():
+def test_uub_bound_is_consistent_with_simulation(check_claim):
     spec = load_spec(ROOT / "specs" / "pendulum-pd-observer.toml")
-    claim = next(c for c in spec.claims if c.id == "ultimate-bound")
-    f = lookup(claim.kind).check(spec.model, claim)
+    f = check_claim(spec, "ultimate-bound")
     assert f.holds is True, f.reason
     ev = f.evidence
     # the first stage (whose {V <= c2} holds the initial ball) when the proof ran in stages
@@ -234,12 +230,12 @@ def test_two_link_observer_loop_is_certified_and_the_size_guard_still_refuses(mo
     # the 8-state Pelican loop: -V' in product form through the compiled evaluator (forward-mode
     # Hessian, no symbolic expansion) proves ball 0.1 in seconds; the size guard stays for larger loops
     spec = load_spec(ROOT / "specs" / "pelican-pd-observer.toml")
-    proof = R.prove_regional(spec.model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
+    proof = prove_regional(spec.model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
     assert proof.holds is True, [s.detail for s in proof.steps]
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]]), dtype=float)
     assert float(proof.level) <= np.linalg.eigvalsh(P).min() * 0.01 * (1 + 1e-12)
-    monkeypatch.setattr(R, "MAX_FIELD_OPS", 100)
-    refused = R.prove_regional(spec.model, Region("ball", (0.1,)), Budget(4000, 50_000_000))
+    monkeypatch.setattr(whitening, "MAX_FIELD_OPS", 100)
+    refused = prove_regional(spec.model, Region("ball", (0.1,)), Budget(4000, 50_000_000))
     assert refused.holds is None
     assert any("operations" in s.detail for s in refused.steps if s.holds is None)
 
@@ -247,14 +243,47 @@ def test_two_link_observer_loop_is_certified_and_the_size_guard_still_refuses(mo
 def test_declared_friction_bound_is_checked():
     F = sp.Matrix([sp.Symbol("dq") * sp.Rational(3, 10) + sp.Rational(1, 5) * sp.sign(sp.Symbol("dq"))])
     dq = (sp.Symbol("dq"),)
-    assert R.friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(3, 10))[0]
-    ok, why = R.friction_bound_holds(F, dq, sp.Rational(1, 10), sp.Rational(3, 10))
+    assert friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(3, 10))[0]
+    ok, why = friction_bound_holds(F, dq, sp.Rational(1, 10), sp.Rational(3, 10))
     assert not ok and "k_f1 >= 0.2" in why
-    assert not R.friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(1, 10))[0]
+    assert not friction_bound_holds(F, dq, sp.Rational(1, 5), sp.Rational(1, 10))[0]
 
 
-def test_understated_friction_bound_never_passes(tmp_path):
+def test_understated_friction_bound_never_passes(tmp_path, check_claim):
     plant = 'friction = ["5*dq"]\nfriction_bound = [0, 0.1]'
     spec = _spec(tmp_path, OBSERVER.format(kp=40, lp=400, ld=40), 'property = "UUB"\ninitial_ball = 0.2', plant)
-    f = _finding(spec)
+    f = check_claim(spec)
     assert f.holds is None and "friction_bound is not verified" in f.reason
+
+
+# -- the proven V handed on as a typed certificate ------------------------------------------------
+def test_regional_certificate_is_the_proven_v_over_the_loop_states(tmp_path):
+    # V(X) at X = X0 + M xi equals xi'P xi exactly (P and the level as in the evidence), and V'
+    # computed from the certificate alone, along the spec's loop, is negative on {V = c}
+    from nlverify.proof import Decrease
+
+    spec = _spec(tmp_path, PI2D.format(kp=90, b=60), 'region = { box = [0.2, 1, 1, 1] }')
+    proof = prove_regional(spec.model, Region("box", (0.2, 1, 1, 1)), Budget(20000, 200_000_000))
+    assert proof.holds is True
+    (cert,) = proof.certificates
+    loop = spec.model.closed_loop
+    assert cert.decrease is Decrease.SUBLEVEL and cert.level == proof.level and cert.states == tuple(loop.states)
+    coords = article_coordinates(spec.model)
+    P = sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]])
+    X = coords.substitution(loop.states)
+    for xi in ([sp.Rational(1, 10), 0, sp.Rational(-1, 3), 2], [sp.Rational(-1, 50), sp.Rational(7, 9), 0, 0]):
+        at = {s: X[s].xreplace(dict(zip(coords.xi, xi))) for s in loop.states}
+        assert sp.simplify(cert.V.xreplace(at) - (sp.Matrix(xi).T * P * sp.Matrix(xi))[0]) == 0
+    num = spec.model.numeric
+    f = sp.lambdify(loop.states, [num(fi) for fi in loop.f])
+    grad = sp.lambdify(loop.states, [sp.diff(cert.V, s) for s in loop.states])
+    X0 = np.array([float(num(v)) for v in loop.equilibrium])
+    Minv = np.linalg.inv(np.array(coords.M, dtype=float))
+    Pf = np.array(P, dtype=float)
+    L = np.linalg.cholesky(Pf)
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        d = rng.normal(size=4)
+        xi = np.linalg.solve(L.T, d / np.linalg.norm(d) * math.sqrt(float(cert.level)))
+        pt = X0 + np.linalg.solve(Minv, xi)
+        assert np.dot(grad(*pt), f(*pt)) < 0

@@ -15,23 +15,28 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
-from nlverify.theory import energy_regions as R
+from nlverify.pipeline import load_spec
+from nlverify.theory.regions import Refused
+from nlverify.theory.regions.coordinates import Coordinates
+from nlverify.theory.regions.ellipsoid import EllipsoidUUB
+from nlverify.theory.regions.quadratic_v import eigenvalue_bounds, float_lyapunov, proposed
+from nlverify.theory.regions.uub_system import UUBSystem, uub_system
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _system(F0, G, xi, delta0, d_rest, k_f2=0, dq_index=()):
-    coords = R.Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))), "test")
+    coords = Coordinates(tuple(xi), tuple(s.name for s in xi), tuple(0 for _ in xi), sp.ImmutableMatrix(sp.eye(len(xi))),
+                         "test", tuple(xi))
     from flint import arb
 
-    return R.UUBSystem(coords, sp.Matrix(F0), sp.Matrix(G), arb(0), sp.Rational(k_f2), tuple(dq_index), (),
+    return UUBSystem(coords, sp.Matrix(F0), sp.Matrix(G), arb(0), sp.Rational(k_f2), tuple(dq_index), (),
                        sp.Matrix(delta0), sp.Rational(d_rest))
 
 
 def _rational_P(P):
-    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: R._rationalize(float(P[min(i, j), max(i, j)])))
-    return Pr, (R._eig_bound(Pr, False), R._eig_bound(Pr, True))
+    Pr = sp.Matrix(P.shape[0], P.shape[1], lambda i, j: proposed(P[min(i, j), max(i, j)]))
+    return Pr, eigenvalue_bounds(Pr)
 
 
 def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
@@ -41,7 +46,7 @@ def test_scalar_linear_bound_is_the_exact_one_up_to_epsilon():
     # V' < 0 for V > d^2/a^2, i.e. exactly |y| > d/a; the proof adds the 5 % of eps and a grid in tau.
     x = sp.Symbol("x", real=True)
     a, c, d = 3, sp.Rational(6, 5), sp.Rational(1, 2)
-    E = R.EllipsoidUUB(_system([-a * x], [[1]], [x], [c], d))
+    E = EllipsoidUUB(_system([-a * x], [[1]], [x], [c], d))
     assert abs(float(E.center[0]) - 0.4) < 1e-8
     bd = E.bound(sp.Matrix([[1]]), 1.0, (sp.Integer(1), sp.Integer(1)))
     assert bd.holds, bd.detail
@@ -61,11 +66,11 @@ def test_damped_oscillator_bound_contains_the_constant_input_rest_points():
     # ultimate bound on |x1| for |delta| <= d is d / k = d, reached by delta = +-d constant)
     x1, x2 = sp.symbols("x1 x2", real=True)
     d = sp.Rational(1, 4)
-    E = R.EllipsoidUUB(_system([x2, -x1 - 3 * x2], [[0], [1]], [x1, x2], [0], d))
+    E = EllipsoidUUB(_system([x2, -x1 - 3 * x2], [[0], [1]], [x1, x2], [0], d))
     A = np.array([[0.0, 1.0], [-1.0, -3.0]])
     best = math.inf
     for w in ((1, 1), (1, 0.1), (10, 1), (1, 10)):
-        P, mu = _rational_P(R.float_lyapunov(A, w))
+        P, mu = _rational_P(float_lyapunov(A, w))
         bd = E.bound(P, 5.0, mu)  # a linear loop: c1 does not depend on the initial ball
         assert bd.holds, bd.detail
         Pf = np.array(P, dtype=float)
@@ -83,10 +88,10 @@ def test_friction_term_uses_up_the_decay_when_it_exceeds_the_damping():
     # x' = v, v' = -x - v + delta, |delta| <= k_f2 |v|: with k_f2 = 5 the input can undo the damping
     # (v' = -x + 4v for delta = 5v is unstable), so no bound may hold
     x, v = sp.symbols("x v", real=True)
-    E = R.EllipsoidUUB(_system([v, -x - v], [[0], [1]], [x, v], [0], sp.Rational(1, 10), k_f2=5, dq_index=(1,)))
+    E = EllipsoidUUB(_system([v, -x - v], [[0], [1]], [x, v], [0], sp.Rational(1, 10), k_f2=5, dq_index=(1,)))
     A = np.array([[0.0, 1.0], [-1.0, -1.0]])
     for w in ((1, 1), (1, 10), (10, 1), (1, 0.1)):
-        P, mu = _rational_P(R.float_lyapunov(A, w))
+        P, mu = _rational_P(float_lyapunov(A, w))
         assert not E.bound(P, 1.0, mu).holds
 
 
@@ -155,14 +160,14 @@ def test_claims_below_the_true_offset_never_pass(name, T):
     assert f.holds is not True
     # independent truth: a constant load's rest point already lies outside the claimed ball
     e = brentq(lambda e: 30 * e + 9.81 * math.sin(0.785 + e) + T, -3, 1)
-    assert math.sqrt(2) * abs(e) > claim.options["eta_at_most"]
+    assert math.sqrt(2) * abs(e) > claim.options.eta_at_most
 
 
 def test_coulomb_friction_left_in_the_loop_is_refused_by_the_ellipsoid():
     # without friction_bound the sign(q') stays in the field: the mean value theorem does not apply
     x, v = sp.symbols("x v", real=True)
-    with pytest.raises(R.Refused, match="not differentiable"):
-        R.EllipsoidUUB(_system([v, -x - v - sp.sign(v) / 10], [[0], [1]], [x, v], [0], sp.Rational(1, 10)))
+    with pytest.raises(Refused, match="not differentiable"):
+        EllipsoidUUB(_system([v, -x - v - sp.sign(v) / 10], [[0], [1]], [x, v], [0], sp.Rational(1, 10)))
 
 
 def test_cubic_damping_bound_contains_the_true_ultimate_set():
@@ -172,7 +177,7 @@ def test_cubic_damping_bound_contains_the_true_ultimate_set():
     # (1.05) d; it must contain [-r, r] and be the linear bound, not more
     x = sp.Symbol("x", real=True)
     d = sp.Integer(1)
-    E = R.EllipsoidUUB(_system([-x - x**3], [[1]], [x], [0], d))
+    E = EllipsoidUUB(_system([-x - x**3], [[1]], [x], [0], d))
     bd = E.bound(sp.Matrix([[1]]), 2.0, (sp.Integer(1), sp.Integer(1)))
     assert bd.holds, bd.detail
     r = brentq(lambda s: s + s**3 - 1, 0, 1)
@@ -226,9 +231,85 @@ def test_pi2d_ultimate_bound_contains_the_constant_load_rest_points(tmp_path):
     P = np.array(sp.Matrix([[sp.Rational(v) for v in row] for row in ev["P"]]), dtype=float)
     xc = np.array([float(sp.Rational(v)) for v in ev["center"]])
     c1 = float(sp.Rational(ev["c1"]))
-    sys_ = R.uub_system(spec.model, drop_compensation=False)
+    sys_ = uub_system(spec.model, drop_compensation=False)
     for T in (-0.2, 0.2):
         rest = {s: v for s, v in zip(sys_.coords.xi, (0, 0, 0, -sp.Rational(T)))}
         assert all(sp.simplify(e) == 0 for e in (sys_.F0 + sys_.G * sp.Rational(T)).xreplace(rest))
         y = np.array([0, 0, 0, -T]) - xc
         assert y @ P @ y <= c1
+
+
+# -- the proven V handed on as a typed certificate ------------------------------------------------
+def _two_oscillators(delta0):
+    # x1' = x2, x2' = -x1 - 3 x2 + delta, and the same pair without input: a 4-state linear loop
+    # (the staged path wants the article's four blocks), |delta - delta0| <= 1/10
+    x = sp.symbols("x1:5", real=True)
+    F0 = [x[1], -x[0] - 3 * x[1], x[3], -x[2] - 3 * x[3]]
+    return _system(F0, [[0], [1], [0], [0]], x, [delta0], sp.Rational(1, 10)), x
+
+
+def test_uub_certificates_are_the_proven_stage_ellipsoids():
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions.staged_ellipsoid import prove_uub_ellipsoid
+
+    sys_, x = _two_oscillators(0)
+    proof = prove_uub_ellipsoid(sys_, 1.0)
+    assert proof.holds is True, [s.detail for s in proof.steps]
+    stages = proof.evidence["stages"]
+    assert len(proof.certificates) == len(stages) >= 1
+    center = [sp.Rational(v) for v in proof.evidence["center"]]
+    y = sp.Matrix(x) - sp.Matrix(center)
+    for cert, stage in zip(proof.certificates, stages):
+        assert cert.decrease is Decrease.INVARIANT and cert.states == x
+        assert cert.level == sp.Rational(stage["c2"])
+        P = sp.Matrix([[sp.Rational(v) for v in row] for row in stage["P"]])
+        assert sp.expand(cert.V - (y.T * P * y)[0]) == 0  # X = xi here: the very V of the stage
+    # {V <= c2} is invariant along the loop itself (delta = 0 is one of the inputs): V' < 0 on V = c2
+    cert, P = proof.certificates[0], np.array(sp.Matrix(stages[0]["P"]).applyfunc(sp.Rational), dtype=float)
+    grad = sp.lambdify(x, [sp.diff(cert.V, s) for s in x])
+    c2, xc = float(cert.level), np.array([float(c) for c in center])
+    rng = np.random.default_rng(3)
+    L = np.linalg.cholesky(P)
+    for _ in range(200):
+        d = rng.normal(size=4)
+        pt = xc + np.linalg.solve(L.T, d / np.linalg.norm(d) * math.sqrt(c2))
+        f = [pt[1], -pt[0] - 3 * pt[1], pt[3], -pt[2] - 3 * pt[3]]
+        assert np.dot(grad(*pt), f) < 0
+
+
+def test_no_certificate_when_the_proof_is_about_another_law():
+    # delta0 = -B u* != 0: the proof is about the law without u*, so the spec's loop (delta = 0, far
+    # outside |delta - delta0| <= 1/10) is not covered and no certificate may be handed on
+    from nlverify.theory.regions.staged_ellipsoid import prove_uub_ellipsoid
+
+    sys_, _ = _two_oscillators(sp.Rational(1, 2))
+    proof = prove_uub_ellipsoid(sys_, 1.0)
+    assert proof.holds is True, [s.detail for s in proof.steps]
+    assert proof.certificates == ()
+
+
+def test_pi2d_uub_certificate_over_the_loop_states(tmp_path):
+    # the same claim as above, through prove_uub: V over the loop's own states (q, q', v, qc) equals
+    # (xi - xi*)'P(xi - xi*) at X = X0 + M xi, exactly, at rational points
+    from nlverify.budget import Budget
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions import prove_uub
+
+    path = tmp_path / "pi2d.toml"
+    path.write_text(PI2D_UUB)
+    spec = load_spec(path)
+    proof = prove_uub(spec.model, 0.3, False, Budget(20000, 200_000_000))
+    assert proof.holds is True
+    sys_ = uub_system(spec.model, drop_compensation=False)
+    coords = sys_.coords
+    assert coords.states == tuple(spec.model.closed_loop.states)
+    center = sp.Matrix([sp.Rational(v) for v in proof.evidence["center"]])
+    for cert, stage in zip(proof.certificates, proof.evidence["stages"]):
+        assert cert.decrease is Decrease.INVARIANT and cert.level == sp.Rational(stage["c2"])
+        P = sp.Matrix([[sp.Rational(v) for v in row] for row in stage["P"]])
+        for xi in ([sp.Rational(1, 7), -2, sp.Rational(3, 5), sp.Rational(1, 3)], [0, 0, 0, 0]):
+            X = coords.substitution(coords.states)  # X = X0 + M xi
+            at = {s: X[s].xreplace(dict(zip(coords.xi, xi))) for s in coords.states}
+            y = sp.Matrix(xi) - center
+            assert sp.simplify(cert.V.xreplace(at) - (y.T * P * y)[0]) == 0
+    assert len(proof.certificates) == len(proof.evidence["stages"])

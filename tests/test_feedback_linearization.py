@@ -10,11 +10,11 @@ import pytest
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.model.system import symbol
+from nlverify.symbols.names import symbol
 from nlverify.pipeline import verify_spec
-from nlverify.report.model import Status
-from nlverify.spec.loader import load_spec
-from nlverify.theory.feedback_linearization import (
+from nlverify.results import Status
+from nlverify.pipeline import load_spec
+from nlverify.theory.feedback_linearization.conditions import (
     AffineSystem,
     feedback_linearization,
     io_linearization,
@@ -190,13 +190,13 @@ def test_involutivity_failing_to_high_order(power, decided):
 
 
 def test_truncated_series_matches_sympy_series():
-    from nlverify.theory.zero_test import _TruncatedSeries
+    from nlverify.theory.feedback_linearization.zero_test import TruncatedSeries
 
     t = sp.Symbol("t")
     e = (sp.sin(x1) * sp.exp(x2) + sp.log(1 + x1 * x2) - sp.sqrt(4 + x2) / (3 - x1) + sp.cos(x1 + x2) ** 3
          + sp.tan(x1 - x2) + sp.tanh(x2) * sp.cosh(x1) + sp.atan(x1 + 2 * x2))
     d1, d2 = sp.Rational(2, 7), sp.Rational(-3, 5)
-    got = _TruncatedSeries({x1: (0, d1), x2: (sp.Rational(1, 2), d2)}, 5).of(e)
+    got = TruncatedSeries({x1: (0, d1), x2: (sp.Rational(1, 2), d2)}, 5).of(e)
     ser = sp.series(e.subs({x1: t * d1, x2: sp.Rational(1, 2) + t * d2}), t, 0, 6).removeO()
     for j in range(6):  # constants like tan(1/2) vs sin(1/2)/cos(1/2): compare to 50 digits
         assert abs(sp.N(got[j] - ser.coeff(t, j), 50)) < sp.Float(10) ** -40
@@ -338,7 +338,7 @@ def test_flexible_joint_evidence_is_spec_text_of_the_hand_derivation():
     for key in ("linearizing_output", "z", "alpha", "beta", "rank", "involutive"):
         assert key in ev
     assert ev["linearizing_output"] == "x1"
-    from nlverify.spec.expr import parse_expression
+    from nlverify.symbols.parse import parse_expression
 
     names = {s.name: s for s in (*X4, I, J, m, g0, l, k)}
     for text, want in zip(ev["z"], Z_HAND):
@@ -346,12 +346,6 @@ def test_flexible_joint_evidence_is_spec_text_of_the_hand_derivation():
     assert zero(parse_expression(ev["alpha"], names) - ALPHA_HAND)
     assert zero(parse_expression(ev["beta"], names) - BETA_HAND)
     assert ev["involutive"] is True and ev["brunovsky_form"] is True
-
-
-def _write(tmp_path, text: str) -> Path:
-    p = tmp_path / "spec.toml"
-    p.write_text(text)
-    return p
 
 
 PLANT_2D = """
@@ -367,7 +361,7 @@ outputs = ["x1"]
 """
 
 
-def test_wrong_claims_fail(tmp_path):
+def test_wrong_claims_fail(write_spec):
     text = PLANT_2D + """
 [[claims]]
 id = "fl"
@@ -378,11 +372,11 @@ id = "rd"
 kind = "relative_degree"
 expect = 1
 """
-    result = verify_spec(load_spec(_write(tmp_path, text)))
+    result = verify_spec(load_spec(write_spec(text)))
     assert [c.status for c in result.claims] == [Status.FAIL, Status.FAIL]
 
 
-def test_relative_degree_option_output(tmp_path):
+def test_relative_degree_option_output(write_spec):
     text = PLANT_2D + """
 [[claims]]
 id = "rd"
@@ -390,22 +384,22 @@ kind = "relative_degree"
 output = "x2"
 expect = 1
 """
-    result = verify_spec(load_spec(_write(tmp_path, text)))
+    result = verify_spec(load_spec(write_spec(text)))
     assert result.claims[0].status is Status.PASS
     assert result.claims[0].evidence["zero_dynamics_dimension"] == 1
 
 
-def test_non_smooth_plant_is_inconclusive_not_pass(tmp_path):
+def test_non_smooth_plant_is_inconclusive_not_pass(write_spec):
     text = PLANT_2D.replace('"-sin(x1)"', '"-abs(x1)"') + """
 [[claims]]
 id = "fl"
 kind = "feedback_linearizable"
 """
-    result = verify_spec(load_spec(_write(tmp_path, text)))
+    result = verify_spec(load_spec(write_spec(text)))
     assert result.claims[0].status is Status.INCONCLUSIVE
 
 
-def test_relative_degree_on_two_inputs_is_a_spec_error(tmp_path):
+def test_relative_degree_on_two_inputs_is_a_spec_error(write_spec):
     text = """
 [design]
 name = "t"
@@ -422,22 +416,22 @@ kind = "relative_degree"
 expect = 1
 """
     with pytest.raises(SpecError) as err:
-        load_spec(_write(tmp_path, text))
+        load_spec(write_spec(text))
     assert "claims[0]" in str(err.value) and "input_output_linearizable" in str(err.value)
 
 
-def test_io_claim_without_outputs_is_a_spec_error(tmp_path):
+def test_io_claim_without_outputs_is_a_spec_error(write_spec):
     text = PLANT_2D.replace('outputs = ["x1"]\n', "") + """
 [[claims]]
 id = "io"
 kind = "input_output_linearizable"
 """
     with pytest.raises(SpecError) as err:
-        load_spec(_write(tmp_path, text))
+        load_spec(write_spec(text))
     assert "needs outputs" in str(err.value)
 
 
-def test_feedback_claim_on_ode_plant_is_a_spec_error(tmp_path):
+def test_feedback_claim_on_ode_plant_is_a_spec_error(write_spec):
     text = """
 [design]
 name = "t"
@@ -450,7 +444,7 @@ id = "fl"
 kind = "feedback_linearizable"
 """
     with pytest.raises(SpecError):
-        load_spec(_write(tmp_path, text))
+        load_spec(write_spec(text))
 
 
 def test_flexible_joint_about_the_upright_equilibrium_pi():
@@ -562,7 +556,7 @@ def test_euler_lagrange_plants_take_the_linearization_claims():
     import sympy as sp
 
     from nlverify.claims.registry import lookup
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     spec = load_spec("specs/pelican-computed-torque.toml")
     claim = next(c for c in spec.claims if c.id == "io-linearizable")
@@ -570,7 +564,7 @@ def test_euler_lagrange_plants_take_the_linearization_claims():
     assert f.holds is True and f.evidence["vector_relative_degree"] == [2, 2]
     el = spec.model.plant.structure
     Dinv = spec.model.numeric(sp.Matrix(el.D)).inv()
-    from nlverify.spec.expr import parse_expression  # the evidence is spec text: read it back safely
+    from nlverify.symbols.parse import parse_expression  # the evidence is spec text: read it back safely
     names = {s.name: s for s in list(spec.model.plant.states) + list(spec.model.parameters)}
     got = sp.Matrix([[parse_expression(e, names) for e in row] for row in f.evidence["decoupling_matrix"]])
     assert all(sp.simplify(spec.model.numeric(got[i, j]) - Dinv[i, j]) == 0 for i in range(2) for j in range(2))

@@ -53,7 +53,7 @@ def _v(text: str):
     import sympy as sp
 
     x1, x2 = sp.symbols("x1 x2")
-    from nlverify.spec.expr import parse_expression
+    from nlverify.symbols.parse import parse_expression
 
     V = parse_expression(text, {"x1": x1, "x2": x2})
     f = sp.Matrix([-x2, x1 + (x1**2 - 1) * x2])
@@ -88,7 +88,7 @@ def test_a_ball_beyond_the_limit_cycle_never_passes(tmp_path):
 
 def test_stored_shell_certificate_is_rechecked_and_tampering_is_caught(tmp_path):
     from nlverify.claims.lyapunov import certify_spec
-    from nlverify.spec.loader import load_spec
+    from nlverify.pipeline import load_spec
 
     path, _ = _claims(tmp_path, ("ball", "sos", 'degree = 4\nregion = { ball = 1.15 }\n'
                                  'certificate = "certificates/vdp-shell.json"'))

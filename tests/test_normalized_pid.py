@@ -1,4 +1,4 @@
-"""Kelly's normalized PID (Eqs. (64)-(65)) on a region: theory/normalized_pid.py, against hand
+"""Kelly's normalized PID (Eqs. (64)-(65)) on a region: theory/regions/normalized_pid.py, against hand
 algebra and sampled properties of the certificate it returns."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import sympy as sp
 
 from nlverify.claims.registry import lookup
-from nlverify.spec.loader import load_spec
+from nlverify.pipeline import load_spec
 
 SPEC = "specs/pendulum-pid-normalized.toml"
 
@@ -26,7 +26,7 @@ def test_the_loop_is_its_smooth_part_plus_a_quadratic_remainder():
     # eps ki y |y| / (1 + |y|), at most eps ki y^2 in size
     model = load_spec(SPEC).model
     from nlverify.model.closed_loop import close_loop
-    from nlverify.spec.el_controllers import build_controller
+    from nlverify.model.el_control import build_controller
 
     loop = model.closed_loop
     smooth = close_loop(model.plant, build_controller(model.plant, model.controller.structure, linear=True))
@@ -70,3 +70,24 @@ def test_gas_is_not_claimed_above_eps_star(tmp_path):
             .replace("eps = 1", "eps = 4"))
     _, f = _claim(None, "regional", text, tmp_path)
     assert f.holds is None and "not proven" in f.summary
+
+
+def test_regional_certificate_is_the_proven_v_over_the_loop_states():
+    # the typed certificate: V(X0 + e) = e'P e exactly, with the evidence's P and level
+    from nlverify.budget import Budget
+    from nlverify.interval.boxes import Region
+    from nlverify.proof import Decrease
+    from nlverify.theory.regions import prove_normalized_pid
+
+    model = load_spec(SPEC).model
+    proof = prove_normalized_pid(model, Region("ball", (0.1,)), Budget(20000, 200_000_000))
+    assert proof.holds is True
+    (cert,) = proof.certificates
+    loop = model.closed_loop
+    assert cert.decrease is Decrease.SUBLEVEL and cert.level == proof.level == sp.Rational(proof.evidence["level"])
+    assert cert.states == tuple(loop.states)
+    P = sp.Matrix([[sp.Rational(v) for v in row] for row in proof.evidence["P"]])
+    X0 = [model.numeric(x) for x in loop.equilibrium]
+    for e in ([sp.Rational(1, 20), -1, sp.Rational(2, 3)], [0, 0, 0]):
+        at = {s: x0 + ei for s, x0, ei in zip(loop.states, X0, e)}
+        assert sp.simplify(cert.V.xreplace(at) - (sp.Matrix(e).T * P * sp.Matrix(e))[0]) == 0

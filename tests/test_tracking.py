@@ -16,11 +16,12 @@ import sympy as sp
 from nlverify.claims.autonomy import refuse_time_varying
 from nlverify.claims.registry import lookup
 from nlverify.errors import SpecError
-from nlverify.model.system import TIME, ClosedLoop, symbol
+from nlverify.symbols.names import TIME, symbol
+from nlverify.model.system import ClosedLoop
 from nlverify.pipeline import check_claim
-from nlverify.report.model import Status
-from nlverify.spec.loader import load_spec
-from nlverify.theory.tracking import decay_rate, error_dynamics, error_symbols
+from nlverify.results import Status
+from nlverify.pipeline import load_spec
+from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -26,19 +26,18 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from fractions import Fraction
-from functools import lru_cache
 
 import numpy as np
 import sympy as sp
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.certify.basis import clique_cover, gram_basis, sparse_bases
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import frac_to_qq, lie_derivative, monomials_of_degree, poly_terms
 from nlverify.certify.program import CONST, SOSProgram
-from nlverify.certify.symmetry import loop_group, split_bases
+from nlverify.certify.symmetry import graph_facts_of, loop_group, split_bases
 
-__all__ = ["Region", "Setup", "Layout", "build_program", "template_parts", "graph_facts_of"]
+__all__ = ["Region", "Setup", "Layout", "build_program", "template_parts"]
 
 
 @dataclass(frozen=True)
@@ -268,15 +267,6 @@ def build_program(loop: PolynomialLoop, setup: Setup, *, fixed_v: dict | None = 
         basis = bases(support)
     prog.sos("decrease", dec, basis, multipliers)
     return prog, lay
-
-
-@lru_cache(maxsize=64)
-def graph_facts_of(loop: PolynomialLoop) -> tuple:
-    """``trig.graph_facts`` of a recast loop, memoized: a pure function of the loop (sympy work)
-    that every build of a program, and every exact re-check of a rounding, asks for again."""
-    from nlverify.certify.trig import graph_facts
-
-    return tuple(graph_facts(loop))
 
 
 _LAMBDA = re.compile(r"^(positivity|decrease)\.lambda\[([^\[\]]+\[[^\[\]]+\])\](\[[0-9, ]*\])$")

@@ -17,10 +17,11 @@ import numpy as np
 from flint import fmpq
 
 from nlverify.certify.conditions import Setup, build_program
-from nlverify.certify.exact import is_psd, project_affine, round_rational
+from nlverify.exact.ldl import is_psd
+from nlverify.exact.gram import project_affine
+from nlverify.exact.rational import round_rational
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.program import CONST, assemble
-from nlverify.certify.sdp import solve
 from nlverify.certify.symmetry import describe, merge_blocks
 from nlverify.certify.verify import Candidate, Verdict, verify_candidate
 
@@ -57,9 +58,9 @@ def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
 
 
 def _reach(basis: np.ndarray) -> set:
-    from nlverify.certify.exact import _pairs
+    from nlverify.exact.gram import pair_exponents
 
-    return set(_pairs(basis)[0]) if len(basis) else set()
+    return set(pair_exponents(basis)[0]) if len(basis) else set()
 
 
 def _reduce(basis: np.ndarray, Q: np.ndarray, tol: float = 1e-7):
@@ -169,6 +170,8 @@ def _float_v(prog, lay, res) -> dict:
 def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior=True) -> Found | None:
     """Solve, round, verify one program (the plan below); ``interior=False`` skips the interior
     point on the full bases."""
+    from nlverify.certify.sdp import solve
+
     t0 = time.perf_counter()
     prog, lay = build_program(loop, setup, fixed_v=fixed_v, level=level)
     data = assemble(prog)

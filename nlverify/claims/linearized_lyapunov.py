@@ -4,7 +4,7 @@
     kind = "linearized_lyapunov"
     property = "GAS"            # "GAS" (default) | "LAS"
 
-Thin adapter over ``theory.linearized_certificate``: the plant's linearizing feedback (Theorem 1,
+Thin adapter over ``theory.feedback_linearization.linearized_certificate``: the plant's linearizing feedback (Theorem 1,
 Eqs. (21), (26)), the identity u = alpha - beta K S(x) for the spec's own controller, the exact
 Lyapunov matrix of A_c - B_c K, and the diffeomorphism argument that carries GAS back to x.
 Evidence expressions are spec-syntax strings.
@@ -12,30 +12,40 @@ Evidence expressions are spec-syntax strings.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
+
 from typing import Any
 
 import sympy as sp
 
 from nlverify.claims.autonomy import refuse_time_varying
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
-from nlverify.spec.printer import format_expr, format_matrix
+from nlverify.proof import Certificate, Decrease
+from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.theory.affine_system import AffineSystem
-from nlverify.theory.linearized_certificate import linearized_certificate
+from nlverify.theory.feedback_linearization.affine_system import AffineSystem
+from nlverify.theory.feedback_linearization.linearized_certificate import linearized_certificate
 
 PROPERTIES = ("GAS", "LAS")
 
 
-def read_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
+@dataclass(frozen=True)
+class LinearizedOptions:
+    """``linearized_lyapunov``: the property claimed of the loop in x (GAS or LAS)."""
+
+    property: str = "GAS"
+
+
+def read_options(reader: TableReader, model: Model) -> LinearizedOptions:
     prop = reader.string("property", "GAS", choices=PROPERTIES)
     loop = model.closed_loop
     if loop is None or tuple(loop.states) != tuple(model.plant.states):
         raise reader.error("linearized_lyapunov needs a static controller u(x) on the plant's states", "kind",
                            suggestion="Use kind = \"static\" in [controller] with u written in the plant's "
                                       "states, or the `lyapunov` claim for dynamic controllers.")
-    return {"property": prop}
+    return LinearizedOptions(prop)
 
 
 def check_linearized_lyapunov(model: Model, claim: Claim) -> Finding:
@@ -48,12 +58,16 @@ def check_linearized_lyapunov(model: Model, claim: Claim) -> Finding:
         return Finding(None, "cannot linearize a non-smooth plant", {},
                        "f or g uses abs, sign, sat, ...; Theorem 1 needs smooth fields")
     c = linearized_certificate(system, loop.u, loop.f, outputs)
-    prop = claim.options["property"]
+    prop = claim.options.property
     ev = _evidence(c, prop)
     if c.in_x == "not AS":
         return Finding(False, c.summary, ev, c.reason)
     if c.in_x == "GAS" or (prop == "LAS" and c.in_x == "LAS"):
-        return Finding(True, f"{prop} proven: {c.summary}", ev)
+        certificates = ()
+        if c.in_x == "GAS" and c.V_x is not None:  # V' = -|S(x)|^2 <= 0 everywhere
+            certificates = (Certificate(model.numeric(c.V_x), tuple(loop.states), Decrease.GLOBAL,
+                                        method="V = S(x)'P S(x), linearizing coordinates"),)
+        return Finding(True, f"{prop} proven: {c.summary}", ev, certificates=certificates)
     if c.in_x == "LAS":  # GAS claimed, only LAS in x proven
         return Finding(None, f"GAS in x not proven: {c.summary}", ev, c.reason)
     return Finding(None, c.summary, ev, c.reason or "undecided")

@@ -21,14 +21,14 @@ an inconsistency (an ``error``), not as a failure of the simulation claim.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import sympy as sp
 
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
 from nlverify.model.system import Model
 from nlverify.simulate.ensemble import integrate
 from nlverify.simulate.metrics import certificate_violation, distances, settling_times
@@ -36,7 +36,7 @@ from nlverify.simulate.progress import terminal_progress
 from nlverify.simulate.rhs import TIME, compile_field, compile_functions, simulated_system
 from nlverify.simulate.evaluate import along, level_grid
 from nlverify.simulate.traces import SimulationTrace
-from nlverify.spec.printer import format_expr
+from nlverify.symbols.printer import format_expr
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["EXPECTATIONS", "read_simulation_options", "check_simulation"]
@@ -56,7 +56,7 @@ NOTE = ("Simulation confirms, it does not prove: this verdict covers only these 
 # -- options ------------------------------------------------------------------------------------
 
 def _float(reader: TableReader, value: Any, *parts: str | int) -> float:
-    return float(reader._number(value, *parts))
+    return float(reader.number_value(value, *parts))
 
 
 def _loop_names(model: Model) -> Names:
@@ -286,7 +286,6 @@ def check_simulation(model: Model, claim: Claim) -> Finding:
     loop = simulated_system(model)
     states = loop.states
     n = loop.n
-    started = time.perf_counter()
 
     rng = np.random.default_rng(opts["initial"].get("seed", 0))
     x0 = _initial_points(opts, rng)
@@ -369,7 +368,6 @@ def check_simulation(model: Model, claim: Claim) -> Finding:
         "solver": f"scipy solve_ivp {ens.method}" + (" (stiff: sparse analytic Jacobian)"
                                                      if ens.method in ("BDF", "Radau") else ""),
         "rhs_evaluations": ens.rhs_calls,
-        "simulation_seconds": f"{time.perf_counter() - started:.3g}",
         **evidence,
     }
     if failed.any():

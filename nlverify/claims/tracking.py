@@ -18,29 +18,38 @@ is defined, and "global" needs that to be everywhere.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
+
 from typing import Any
 
 import sympy as sp
 
-from nlverify.claims.registry import Claim, ClaimKind, Finding, register
-from nlverify.model.system import TIME, Model
-from nlverify.spec.printer import format_expr, format_matrix
+from nlverify.spec.loader import Claim
+from nlverify.claims.registry import ClaimKind, Finding, register
+from nlverify.model.system import Model
+from nlverify.symbols.printer import format_expr, format_matrix
 from nlverify.spec.reader import TableReader
-from nlverify.theory.exact import routh_hurwitz
-from nlverify.theory.tracking import DEFINED_FUNCTIONS, decay_rate, error_dynamics, error_symbols, first_singular
+from nlverify.interval.hurwitz import routh_hurwitz
+from nlverify.model.reference import DEFINED_FUNCTIONS, first_singular
+from nlverify.theory.tracking.error_dynamics import decay_rate, error_dynamics, error_symbols
 
 __all__ = ["read_tracking_options", "check_tracking_error"]
 
 
-def read_tracking_options(reader: TableReader, model: Model) -> Mapping[str, Any]:
-    rate = reader.number("rate", None, positive=True)
-    return {"rate": rate}
+@dataclass(frozen=True)
+class TrackingOptions:
+    """``tracking_error``: an optional claimed exponential decay rate of the tracking error."""
+
+    rate: sp.Rational | None = None
+
+
+def read_tracking_options(reader: TableReader, model: Model) -> TrackingOptions:
+    return TrackingOptions(reader.number("rate", None, positive=True))
 
 
 def _expected_A(model: Model) -> sp.Matrix | None:
     """[[0, I], [-Kp, -Kd]]: what Eq. (34) with v = q_d'' - Kp e - Kd e' should give."""
-    from nlverify.spec.el_controllers import ELControl
+    from nlverify.model.el_control import ELControl
 
     control = model.controller.structure if model.controller is not None else None
     if not isinstance(control, ELControl) or control.kind != "computed_torque":
@@ -52,7 +61,7 @@ def _expected_A(model: Model) -> sp.Matrix | None:
 
 def check_tracking_error(model: Model, claim: Claim) -> Finding:
     from nlverify.claims.euler_lagrange import cached_bounds
-    from nlverify.theory.euler_lagrange import check_positive_definite
+    from nlverify.theory.euler_lagrange.structure import check_positive_definite
 
     loop = model.closed_loop
     el = model.plant.structure
@@ -117,7 +126,7 @@ def check_tracking_error(model: Model, claim: Claim) -> Finding:
     evidence["rate_proof"] = rate_why
     if alpha is not None:
         evidence["decay_rate"] = format_expr(alpha)
-    claimed = claim.options.get("rate")
+    claimed = claim.options.rate
     if claimed is not None:
         ok, how = routh_hurwitz(A + claimed * sp.eye(A.rows))
         evidence["claimed_rate"] = format_expr(claimed)

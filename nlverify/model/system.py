@@ -12,29 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import sympy as sp
 
-__all__ = ["Design", "LTIData", "Plant", "Controller", "ClosedLoop", "Model", "symbol", "as_sympy", "TIME"]
+from nlverify.symbols.names import TIME
 
-
-def symbol(name: str) -> sp.Symbol:
-    """The one way a spec name becomes a symbol: real-valued, so simplification may use it."""
-    return sp.Symbol(name, real=True)
-
-
-#: The time symbol: references y_d(t) and tracking set-points q_d(t) are expressions of it; ``t`` is
-#: reserved in specs for exactly this. A closed loop whose field contains it is time-varying.
-TIME = sp.Symbol("t", real=True)
-
-
-def as_sympy(value: object) -> sp.Basic:
-    """An engine value (a sympy object, int, Fraction, numpy number) as sympy; text is refused.
-
-    Spec text reaches sympy only through the safe parser (``nlverify.spec.expr``). This strict
-    conversion keeps that visible at every call site: a string raises instead of being parsed.
-    """
-    return sp.sympify(value, strict=True)
+__all__ = ["Design", "LTIData", "Plant", "Controller", "ClosedLoop", "Model"]
 
 
 @dataclass(frozen=True)
@@ -135,7 +119,11 @@ class ClosedLoop:
         return any(TIME in m.free_symbols for m in (self.f, self.u, sp.ImmutableMatrix(list(self.equilibrium))))
 
     def jacobian(self) -> sp.ImmutableMatrix:
-        """dF/dX (symbolic, parameters kept)."""
+        """dF/dX (symbolic, parameters kept); differentiated once per loop, as several claims ask."""
+        return self._jacobian
+
+    @cached_property
+    def _jacobian(self) -> sp.ImmutableMatrix:
         return sp.ImmutableMatrix(self.f.jacobian(self.states))
 
     def at_equilibrium(self, expr: sp.Basic) -> sp.Basic:

@@ -14,17 +14,21 @@ from __future__ import annotations
 import html
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jinja2
 from markupsafe import Markup
 
 from nlverify.report.document import ModelDocument
-from nlverify.report.figures import Picture
 from nlverify.report.mathml import expr_mathml, math_element, matrix_mathml
-from nlverify.report.model import DesignResult, Report, Status
+from nlverify.results import DesignResult, Report, Status
 from nlverify.report.view import (Code, Fields, Items, Math, MatrixNode, Node, Number,
                                   TableNode, Text, evidence_node, label_of, split_featured)
+
+if TYPE_CHECKING:  # figures imports matplotlib: only a report with pictures needs it
+    from nlverify.report.figures import Picture
 
 __all__ = ["Provenance", "render_design_html", "render_index_html", "node_html", "STATUS_MARK"]
 
@@ -45,7 +49,9 @@ class Provenance:
     python: str
 
 
+@lru_cache(maxsize=1)
 def _environment() -> jinja2.Environment:
+    # one environment, so each template is compiled once per process, not once per report
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), autoescape=True,
                               undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                               keep_trailing_newline=True)
@@ -99,7 +105,6 @@ def _claim_view(claim, names: Mapping, pictures: Sequence[Picture]) -> dict:
         "mark": STATUS_MARK[claim.status],
         "meaning": claim.status.meaning,
         "summary": claim.summary,
-        "seconds": f"{claim.seconds:.2f}",
         "note": featured.get("note"),
         "reason": featured.get("reason"),
         "counterexample": Markup(node_html(evidence_node(featured["counterexample"], names)))

@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 
 from nlverify.report.html import STATUS_MARK, Provenance
 from nlverify.report.mathml import expr_latex, matrix_latex
-from nlverify.report.model import DesignResult, Report, Status
+from nlverify.results import DesignResult, Report, Status
 from nlverify.report.view import (Code, Fields, Items, Math, MatrixNode, Node, Number,
                                   TableNode, Text, evidence_node, label_of, split_featured)
 
@@ -101,8 +101,7 @@ def render_design_markdown(design: DesignResult, provenance: Provenance,
     for c in design.claims:
         featured, evidence = split_featured(c.evidence)
         out += ["", f"## Claim {c.id}", "",
-                f"**{STATUS_MARK[c.status]} {c.status.label}** · {c.kind} — {_escape(c.summary)}", "",
-                f"_checked in {c.seconds:.2f} s_"]
+                f"**{STATUS_MARK[c.status]} {c.status.label}** · {c.kind} — {_escape(c.summary)}"]
         if "note" in featured:
             out += ["", f"> {_escape(str(featured['note']))}"]
         if "reason" in featured:

@@ -1,7 +1,7 @@
 """sympy → presentation MathML (for HTML) and LaTeX (for Markdown's ``$$``), and spec text → both.
 
 Browsers lay out MathML natively, so a report needs no CDN and no JavaScript. Spec text found in
-evidence is turned into math only by the safe parser (``spec.expr.parse_expression`` over the
+evidence is turned into math only by the safe parser (``symbols.parse.parse_expression`` over the
 model's names); text that does not parse stays text. Nothing here evaluates anything.
 
 Names print the way a control engineer writes them: ``x1`` → x₁ (sympy's sub/superscript rule),
@@ -14,14 +14,15 @@ from __future__ import annotations
 import html
 import re
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 from sympy.printing.mathml import MathMLPresentationPrinter
 
-from nlverify.model.system import as_sympy
+from nlverify.symbols.names import as_sympy
 from nlverify.errors import SpecError
-from nlverify.spec.expr import parse_expression
+from nlverify.symbols.parse import parse_expression
 
 __all__ = ["expr_mathml", "expr_latex", "symbol_mathml", "symbol_latex", "math_element",
            "parse_math", "matrix_mathml", "matrix_latex", "equation_mathml", "equation_latex"]
@@ -91,8 +92,15 @@ def math_element(inner: str, *, block: bool = False) -> str:
 
 def expr_mathml(expr: sp.Basic) -> str:
     """The presentation MathML content (no ``<math>`` wrapper) of a sympy expression."""
+    return _expr_mathml(as_sympy(expr))
+
+
+# The printers are cached per expression: designs on one plant print the same equations, and
+# sympy's printers take milliseconds an expression. (sympy's == is structural: 1.0 is not 1.)
+@lru_cache(maxsize=4096)
+def _expr_mathml(expr: sp.Basic) -> str:
     # sympy writes the hyphen; typeset math uses the minus sign U+2212
-    out = _MATHML.doprint(as_sympy(expr)).replace("<mo>-</mo>", "<mo>−</mo>")
+    out = _MATHML.doprint(expr).replace("<mo>-</mo>", "<mo>−</mo>")
     out = _NEGATIVE_NUMBER.sub(r"<mrow><mo>−</mo><mn>\1</mn></mrow>", out)
     out = _tight_parens(out)
     # named entities (&InvisibleTimes;) as characters: the fragment stays well-formed XML too
@@ -143,7 +151,12 @@ def _unentity(match: re.Match) -> str:
 
 
 def expr_latex(expr: sp.Basic) -> str:
-    return _LATEX.doprint(as_sympy(expr))
+    return _expr_latex(as_sympy(expr))
+
+
+@lru_cache(maxsize=4096)
+def _expr_latex(expr: sp.Basic) -> str:
+    return _LATEX.doprint(expr)
 
 
 _SUBSCRIPTED = re.compile(r"^<msub>(<mi>[^<]*</mi>)(.*)</msub>$", re.S)
@@ -195,8 +208,14 @@ def parse_math(text: str, names: Mapping[str, sp.Symbol]) -> sp.Expr | None:
     """Spec text → sympy via the safe parser, or None when it is not an expression over ``names``."""
     if not isinstance(text, str) or not text.strip() or len(text) > 2000:
         return None
+    return _parse_math(text, frozenset(names.items()))
+
+
+@lru_cache(maxsize=8192)
+def _parse_math(text: str, names: frozenset) -> sp.Expr | None:
+    # cached: the HTML and the Markdown report read the same evidence strings
     try:
-        return parse_expression(text, names)
+        return parse_expression(text, dict(names))
     except SpecError:
         return None
     except (RecursionError, ValueError, TypeError):  # a pathological string is shown as text

@@ -2,7 +2,7 @@
 
 The expressions are sympy trees built by the safe spec parser (never from text here), so code
 generation by ``sympy.lambdify`` is safe; the module mapping is explicit so that the custom
-``sat`` of ``nlverify.spec.expr`` is a clip, and nothing else is looked up by name.
+``sat`` of ``nlverify.symbols.parse`` is a clip, and nothing else is looked up by name.
 
 Convention (python-control's ``(t, x, u, params)`` order, with u already closed): every generated
 function takes ``(t, X, P)`` with ``X`` of shape ``(n, N)`` (one column per trajectory), ``P`` of
@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from nlverify.model.system import TIME, ClosedLoop, Model, as_sympy
+from nlverify.symbols.names import TIME, as_sympy
+from nlverify.model.system import ClosedLoop, Model
 
 __all__ = ["VectorizedField", "compile_functions", "compile_field", "simulated_system", "TIME"]
 
@@ -92,9 +93,11 @@ def compile_field(model: Model, sampled: Sequence[sp.Symbol] = ()) -> Vectorized
     J = loop.jacobian()
     rhs = compile_functions(model, F, states, sampled)
     jac = compile_functions(model, list(J), states, sampled)
-    try:
-        J0 = np.array(model.numeric(loop.at_equilibrium(J)).evalf(), dtype=float)
-        rates = tuple(float(abs(v)) for v in np.linalg.eigvals(J0)) if J0.size else ()
-    except (TypeError, ValueError, np.linalg.LinAlgError):
-        rates = ()  # a time-varying or non-smooth loop: no hint, the solver choice falls back
+    rates: tuple[float, ...] = ()  # a time-varying or non-smooth loop: no hint at X0
+    if not loop.time_varying:  # (evaluating J along X_d(t) only fails, slowly)
+        try:
+            J0 = np.array(model.numeric(loop.at_equilibrium(J)).evalf(), dtype=float)
+            rates = tuple(float(abs(v)) for v in np.linalg.eigvals(J0)) if J0.size else ()
+        except (TypeError, ValueError, np.linalg.LinAlgError):
+            pass
     return VectorizedField(n=len(states), rhs=rhs, jacobian=jac, linear_rates=rates)

@@ -14,16 +14,15 @@ import sympy as sp
 
 from nlverify.model.euler_lagrange import el_plant
 from nlverify.model.system import Plant
-from nlverify.spec.plants import _declare
 from nlverify.spec.reader import Names, TableReader
 
 __all__ = ["read_euler_lagrange"]
 
 
 def read_euler_lagrange(reader: TableReader, params: Names, taken: dict[str, str]) -> Plant:
-    q = _declare(reader, "coordinates", taken, "a generalized coordinate")
+    q = reader.declare("coordinates", taken, "a generalized coordinate")
     n = len(q)
-    dq = _declare(reader, "velocities", taken, "a generalized velocity", [f"d{s.name}" for s in q])
+    dq = reader.declare("velocities", taken, "a generalized velocity", [f"d{s.name}" for s in q])
     if len(dq) != n:
         raise reader.error(f"has {len(dq)} names; expected {n} (one per coordinate)", "velocities")
     q_names = params.with_extra({s.name: s for s in q}, "coordinates and parameters")
@@ -41,7 +40,7 @@ def read_euler_lagrange(reader: TableReader, params: Names, taken: dict[str, str
     if B is not None and sp.Matrix(B).rank(simplify=True) < m:
         raise reader.error("the actuation columns are linearly dependent (B must have full column rank)",
                            "actuation", suggestion="Drop redundant inputs, or fix B.")
-    inputs = _declare(reader, "inputs", taken, "an input",
+    inputs = reader.declare("inputs", taken, "an input",
                       ["u"] if m == 1 else [f"u{i + 1}" for i in range(m)])
     if len(inputs) != m:
         raise reader.error(f"has {len(inputs)} names; expected {m} (actuation has {m} columns)", "inputs")
@@ -51,7 +50,7 @@ def read_euler_lagrange(reader: TableReader, params: Names, taken: dict[str, str
     friction_bound = None
     if reader.has("friction_bound"):
         values = reader.array("friction_bound", length=2, what="[k_f1, k_f2]: |F| <= k_f1 + k_f2 |dq|")
-        friction_bound = tuple(reader._number(v, "friction_bound", i, nonnegative=True)
+        friction_bound = tuple(reader.number_value(v, "friction_bound", i, nonnegative=True)
                                for i, v in enumerate(values))
     disturbance_bound = reader.number("disturbance_bound", None, nonnegative=True)
     ranges = _ranges(reader, q)
@@ -71,7 +70,7 @@ def _ranges(reader: TableReader, q: tuple[sp.Symbol, ...]) -> dict[sp.Symbol, tu
             raise table.error(f"'{name}' is not a coordinate", name,
                               suggestion=f"Coordinates: {', '.join(by_name)}.")
         pair = table.array(name, length=2, what="[lower, upper]")
-        lo, hi = (table._number(v, name, i) for i, v in enumerate(pair))
+        lo, hi = (table.number_value(v, name, i) for i, v in enumerate(pair))
         if not lo < hi:
             raise table.error(f"lower {lo} is not below upper {hi}", name)
         out[by_name[name]] = (lo, hi)

@@ -15,7 +15,8 @@ from typing import Any
 import sympy as sp
 
 from nlverify.errors import SpecError
-from nlverify.spec.expr import exact_number, parse_expression
+from nlverify.symbols.names import symbol
+from nlverify.symbols.parse import RESERVED_NAMES, exact_number, parse_expression
 from nlverify.spec.source import KeyPath, Source, format_key
 
 __all__ = ["Names", "TableReader", "MISSING"]
@@ -125,10 +126,11 @@ class TableReader:
         value = self.raw(name, default)
         if value is default and default is not MISSING:
             return value
-        return self._number(value, name, positive=positive, nonnegative=nonnegative)
+        return self.number_value(value, name, positive=positive, nonnegative=nonnegative)
 
-    def _number(self, value: Any, *parts: str | int, positive: bool = False,
-                nonnegative: bool = False) -> sp.Rational:
+    def number_value(self, value: Any, *parts: str | int, positive: bool = False,
+                     nonnegative: bool = False) -> sp.Rational:
+        """A value already taken from the table (an array item at ``parts``), as an exact number."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(f"expected a number, got {_type_name(value)} {value!r}", *parts)
         try:
@@ -186,6 +188,14 @@ class TableReader:
             seen.add(item)
         return list(value)
 
+    def declare(self, name: str, taken: dict[str, str], role: str, default: Any = None,
+                nonempty: bool = True) -> tuple[sp.Symbol, ...]:
+        """New names (``names``), recorded in ``taken`` with their ``role``, as the spec's symbols."""
+        names = self.names(name, default, taken=taken, reserved=RESERVED_NAMES, nonempty=nonempty)
+        for item in names:
+            taken[item] = role
+        return tuple(symbol(item) for item in names)
+
     def table(self, name: str, default: Any = MISSING) -> "TableReader":
         value = self.raw(name, default)
         if value is default and default is not MISSING:
@@ -205,7 +215,7 @@ class TableReader:
     def parse(self, text: Any, names: Names, *parts: str | int) -> sp.Expr:
         """One expression from a string, or a plain number."""
         if isinstance(text, (int, float)) and not isinstance(text, bool):
-            return self._number(text, *parts)
+            return self.number_value(text, *parts)
         try:
             return parse_expression(text, names.symbols, what=names.what)
         except SpecError as exc:

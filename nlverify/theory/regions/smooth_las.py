@@ -1,0 +1,251 @@
+"""LAS of a smooth, non-polynomial closed loop (sin, cos, exp, tanh, ...) by a quadratic V and
+interval arithmetic: the path of ``kind = "lyapunov"``, ``method = "quadratic"``, ``property = "LAS"``
+when ``certify.loop`` refuses the loop as not polynomial/rational (issue 3, section 2:
+"restrict to a region with rigorous bounds").
+
+1. e = X - X0 (X0 rational, F(X0) = 0 proven exactly); A = dF/dX(X0). P solves A~'P + PA~ = -I
+   over QQ, A~ = A when A is rational, else a rational matrix within 1e-12 of A (cos(157/200) in a
+   robot arm's inertia); A~ must be Hurwitz (``exact.decide.routh_hurwitz``) and P > 0 by exact LDL'.
+   Nothing below assumes that P solves the equation for the true A.
+2. V = e'Pe. For ``{ ball = r }``: a rational mu with mu I - P >= 0 (exact LDL') gives
+   ball(r) ⊆ {V <= c}, c = mu r^2. For ``{ box = ... }``: c = max of V over the box's vertices
+   (exact; V is convex). For ``{ estimate = true }``: bisection on c.
+3. V' = 2 e'P F(X0 + e) < 0 on {V <= c} \\ {0}: the box hull |e_i| <= sqrt(c (P^-1)_ii) of the
+   ellipsoid is covered by boxes. On a neighbourhood box N of 0 the interval Hessian of -V' is
+   proven > 0 (preconditioned Weyl bound, ``interval.matrix.matrix_min_eig_lower``); with -V'(0) = 0
+   and grad = 0 (both from F(X0) = 0) this gives -V' > 0 on N \\ {0} by Taylor's formula along
+   segments (N convex). Every other box either misses {V <= c} or has a lower bound of -V' > 0;
+   lower bounds are the best of the natural interval extension, the mean-value form and the
+   second-order Taylor form about the box centre (the cover is ``interval.prover.SublevelProver``).
+   With V > 0 and {V <= c} compact, {V <= c} is invariant and in the region of attraction.
+   Nothing is sampled; a float only proposes mu, A~ and the preconditioner.
+
+-V' is compiled once, with its gradient and Hessian, into straight-line ball programs
+(``interval.balls.TaylorArbEvaluator``: exact forward-mode rules, no symbolic differentiation).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+import sympy as sp
+from flint import ctx
+
+from nlverify.budget import Budget
+from nlverify.exact.ldl import positive_definite
+from nlverify.exact.rounding import as_sympy as rational, nearest
+from nlverify.model.system import Model
+from nlverify.proof import Certificate, Decrease
+from nlverify.symbols.names import as_sympy
+from nlverify.symbols.printer import format_expr
+from nlverify.interval.balls import Unsupported, ball_matrix
+from nlverify.interval.prover import SublevelProver
+from nlverify.exact.decide import decide_zero
+from nlverify.interval.hurwitz import routh_hurwitz
+from nlverify.theory.feedback_linearization.linearized_certificate import lyapunov_matrix
+from nlverify.theory.regions.quadratic_v import eigenvalue_bounds
+from nlverify.theory.regions.refused import Refused
+
+__all__ = ["SmoothProof", "prove_smooth_las"]
+
+
+@dataclass(frozen=True)
+class SmoothProof:
+    """holds: True (proven), None (not proven, ``reason`` says why); evidence is spec-syntax text."""
+
+    holds: bool | None
+    summary: str
+    evidence: dict
+    reason: str = ""
+    #: the proven V over the loop's states with its level (V' < 0 on {V <= level} minus 0)
+    certificates: tuple[Certificate, ...] = ()
+
+
+def _loop(model: Model):
+    loop = model.closed_loop
+    if loop is not None:
+        states, field, point = loop.states, loop.f, loop.equilibrium
+    elif model.plant.m == 0:
+        states, field, point = model.plant.states, model.plant.f, model.plant.equilibrium
+    else:
+        raise Refused("the spec has no controller, so there is no closed loop to certify")
+    shift = []
+    for s, v in zip(states, point):
+        value = sp.nsimplify(model.numeric(as_sympy(v)))
+        if not value.is_Rational:
+            raise Refused(f"the equilibrium value {s.name} = {value} is not rational")
+        shift.append(value)
+    at = {s: s + x0 for s, x0 in zip(states, shift)}
+    exprs = []
+    for s, e in zip(states, field):
+        e = model.numeric(as_sympy(e))
+        if e.has(sp.Float):
+            e = sp.nsimplify(e, rational=True)
+        e = e.xreplace(at)
+        if not e.free_symbols <= set(states):
+            raise Refused(f"d{s.name}/dt has symbols other than the states after substituting parameters")
+        exprs.append(e)
+    return tuple(states), tuple(shift), sp.Matrix(exprs)
+
+
+def _setup(model: Model):
+    states, shift, F = _loop(model)
+    zero = {s: 0 for s in states}
+    for s, fi in zip(states, F):
+        if decide_zero(fi.xreplace(zero)) is not True:  # decide_zero simplifies when it must
+            raise Refused(f"d{s.name}/dt is not proven zero at the equilibrium; X0 is not an equilibrium")
+    # no simplify: entries that are not already rational numbers after substitution (cos(157/200)
+    # in a robot arm's inertia) go the rational-approximation way, which is sound for rational
+    # entries too; simplifying a robot arm's Jacobian costs seconds
+    A = F.jacobian(states).xreplace(zero)
+    A_used = A if all(a.is_Rational for a in A) else _rational_near(A)
+    hurwitz, why = routh_hurwitz(A_used)
+    if hurwitz is not True:
+        raise Refused(f"the linearization A is not proven Hurwitz ({why}); a quadratic V from "
+                       "A'P + PA = -I cannot certify local asymptotic stability")
+    P = lyapunov_matrix(A_used)
+    if P is None:
+        raise Refused("A'P + PA = -I has no unique exact solution")
+    P = sp.Matrix(P)
+    pd = positive_definite(P)
+    if not pd.holds:
+        raise Refused(f"P is not proven positive definite: {pd.reason}")
+    pd_why = f"P is positive definite: {pd.reason}"
+    e = sp.Matrix(states)
+    V = sp.expand((e.T * P * e)[0])
+    # not expanded: the product form is several times shorter (a Pelican arm: 271 against 542
+    # operations), and it is compiled with its derivatives instead of being expanded symbolically
+    minus_vdot = -2 * (e.T * P * F)[0]
+    return states, shift, A, A_used, P, V, minus_vdot, pd_why
+
+
+def _rational_near(A: sp.Matrix, digits: int = 12) -> sp.Matrix:
+    """A rational matrix within about 10^-digits of A (entries such as cos(157/200)/det).
+
+    Only P is computed from it (A~'P + PA~ = -I over QQ). Nothing in the proof assumes that P
+    solves the equation for the true A: -(A'P + PA) is the Hessian of -V' at 0, and it is proven
+    > 0 by interval arithmetic on the box N about 0 like every other Hessian there.
+    """
+    old = ctx.prec
+    ctx.prec = 4 * digits + 64
+    try:
+        balls = ball_matrix(A)
+    except (Unsupported, KeyError) as exc:
+        raise Refused(f"the Jacobian at the equilibrium cannot be evaluated in ball arithmetic ({exc})")
+    finally:
+        ctx.prec = old
+    out = sp.zeros(A.rows, A.cols)
+    for i in range(A.rows):
+        for j in range(A.cols):
+            b = balls[i][j]
+            if not b.is_finite() or b.rad() > 10.0 ** (-digits - 4):
+                raise Refused(f"the Jacobian entry A[{i + 1},{j + 1}] = {A[i, j]} could not be evaluated to "
+                               f"1e-{digits + 4} at the equilibrium (not finite, or too ill-conditioned)")
+            # the ball's midpoint to digits + 8 decimals (more than a float holds), then the nearest
+            # rational with a denominator up to 10^digits
+            out[i, j] = rational(nearest(Fraction(b.mid().str(digits + 8, radius=False)), 10 ** digits))
+    return out
+
+
+def _v_of_states(states, shift, P) -> sp.Expr:
+    """V = eᵀPe with e = X − X0, over the loop's states (unexpanded when X0 ≠ 0: shorter to print)."""
+    e = sp.Matrix([s - x0 for s, x0 in zip(states, shift)])
+    return sp.expand((e.T * P * e)[0]) if not any(shift) else (e.T * P * e)[0]
+
+
+#: Default work budget of one smooth-LAS proof: boxes examined, and arb operations executed by the
+#: compiled programs (about 20 s of interval arithmetic on the 2-core CI machine).
+MAX_BOXES = 20000
+MAX_OPERATIONS = 200_000_000
+
+
+def prove_smooth_las(model: Model, region, max_boxes: int = MAX_BOXES,
+                     max_operations: int = MAX_OPERATIONS) -> SmoothProof:
+    """LAS with ``region`` (``certify.conditions.Region``: ball, box or estimate) for a non-polynomial loop."""
+    ev: dict = {"closed_loop": "not polynomial: interval-arithmetic path (quadratic V from the linearization)"}
+    if region is None:
+        return SmoothProof(None, "no Lyapunov certificate attempted", ev,
+                           "a non-polynomial loop needs a region: { ball = r }, { box = ... } or { estimate = true }")
+    try:
+        states, shift, A, A_used, P, V, minus_vdot, pd_why = _setup(model)
+        prover = SublevelProver(states, P, V, minus_vdot, Budget(max_boxes, max_operations))
+    except Refused as exc:
+        return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
+    except Unsupported as exc:
+        return SmoothProof(None, "no Lyapunov certificate could be proven", ev,
+                           f"interval evaluation: {exc}")
+    n = len(states)
+    ev.update({"V": format_expr(_v_of_states(states, shift, P)),
+               "P": [[str(P[i, j]) for j in range(n)] for i in range(n)],
+               "A": [[format_expr(A[i, j]) for j in range(n)] for i in range(n)],
+               "P_positive_definite": pd_why})
+    if A_used != A:
+        ev["A_rational"] = [[str(A_used[i, j]) for j in range(n)] for i in range(n)]
+        ev["P_from"] = ("A~'P + PA~ = -I for A_rational, a rational matrix within 1e-12 of the exact A (whose "
+                        "entries are not rational); the decrease proof below does not depend on it")
+    if any(shift):
+        ev["coordinates"] = "error coordinates e = X - X0, X0 = (" + ", ".join(map(str, shift)) + ")"
+    try:
+        mu_min, mu_max = eigenvalue_bounds(P)
+    except Refused as exc:
+        return SmoothProof(None, "no Lyapunov certificate could be proven", ev, str(exc))
+    if region.ball is not None:
+        r = sp.Rational(region.ball.numerator, region.ball.denominator)
+        c = mu_max * r**2
+        ok, why = prover.prove(c)
+        ev.update({"level": str(c), "lambda_max_P_bound": str(mu_max),
+                   "region": f"ball |e| <= {r} ⊆ {{V <= {c}}} (P <= {mu_max} I, exact LDL')"})
+    elif region.box is not None:
+        # V is convex, so its maximum over the box is at a vertex: c = that maximum, exactly
+        corners = itertools.product(*[(sp.Rational(a.numerator, a.denominator), sp.Rational(b.numerator, b.denominator))
+                                      for a, b in region.box])
+        c = max((sp.Matrix(v).T * P * sp.Matrix(v))[0] for v in corners)
+        ok, why = prover.prove(c)
+        ev.update({"level": str(c), "region": f"box {[[str(a), str(b)] for a, b in region.box]} ⊆ {{V <= {c}}} "
+                                              "(c = the largest value of V at the box's vertices, V convex)"})
+    else:
+        # bisection on c, keeping the largest proven level; the hull doubles as c grows
+        lo, hi, why, ok = None, None, "", False
+        c = sp.Rational(1, 100) * mu_min
+        for _ in range(12):
+            good, w = prover.prove(c)
+            if good:
+                lo, why, ok = c, w, True
+            else:
+                hi = c
+            if prover.exhausted:
+                break
+            if hi is None:
+                c = c * 4
+            elif lo is None:
+                c = c / 4
+            else:
+                c = (lo + hi) / 2
+            c = rational(nearest(float(c), 10**6)) if c.q > 10**6 else c  # short levels, short LDL' pivots
+            if lo is not None and hi is not None and hi - lo < lo / 50:
+                break
+        if not ok:
+            why = why or "no level c > 0 was proven"
+            return SmoothProof(None, "no region of attraction could be proven", ev | {"boxes": prover.boxes},
+                               f"{w}; the linearization proves LAS but no sublevel set of V was certified")
+        c = lo
+        radius2 = c / mu_max
+        ev.update({"level": str(c), "ball_radius_squared": str(radius2),
+                   "region": f"{{V <= {c}}} ⊇ ball |e| <= {math.sqrt(float(radius2)) * (1 - 1e-9):.6g}"})
+    ev["method"] = f"interval arithmetic (arb) over {prover.boxes} boxes"
+    if not ok:
+        return SmoothProof(None, "no region of attraction could be proven", ev,
+                           f"{why}. Try a smaller ball, or region = {{ estimate = true }}")
+    ev["proof"] = [pd_why, why, f"V = e'Pe > 0 and {{V <= {c}}} compact, so it is invariant and inside the "
+                                "region of attraction (Lyapunov)"]
+    what = (f"the ball of radius {region.ball} is inside the proven region of attraction {{V <= {c}}}"
+            if region.ball is not None else f"the box is inside the proven region of attraction {{V <= {c}}}"
+            if region.box is not None else f"{{V <= {c}}} is in the region of attraction "
+                                           f"(it holds the ball of radius {math.sqrt(float(c / mu_max)) * (1 - 1e-9):.4g})")
+    cert = Certificate(sp.expand(_v_of_states(states, shift, P)), tuple(states), Decrease.SUBLEVEL, c,
+                       "quadratic V from A'P + PA = -I; -V' > 0 by the interval box cover")
+    return SmoothProof(True, f"locally asymptotically stable: quadratic V, interval arithmetic proof; {what}", ev,
+                       certificates=(cert,))
