@@ -35,7 +35,7 @@ from nlverify.certify.basis import clique_cover, gram_basis, sparse_bases
 from nlverify.certify.loop import PolynomialLoop
 from nlverify.certify.poly import frac_to_qq, lie_derivative, monomials_of_degree, poly_terms
 from nlverify.certify.program import CONST, SOSProgram
-from nlverify.certify.symmetry import loop_group, split_bases
+from nlverify.certify.symmetry import graph_facts_of, loop_group, split_bases
 
 __all__ = ["Region", "Setup", "Layout", "build_program", "template_parts"]
 
@@ -291,10 +291,8 @@ def _graph_multipliers(prog: SOSProgram, lay: Layout, cname: str, poly: dict, lo
     ``graph_facts`` derives from the loop — a file cannot bring facts of its own."""
     if not loop.recast:
         return set()
-    from nlverify.certify.trig import graph_facts
-
     n = loop.n
-    facts = {f.name: f for f in graph_facts(loop)}
+    facts = {f.name: f for f in graph_facts_of(loop)}
     dp = max((sum(e) for e in support), default=2)
     out: set = set()
     lambdas: list = []   # (fact, exponent)

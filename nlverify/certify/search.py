@@ -47,6 +47,7 @@ class SearchOutcome:
     timings: dict = field(default_factory=dict)  # seconds, for benchmarks only: never a verdict
     boundary_infeasible: bool = False     # the last attempt's margin-0 solve had no solution
     solves: int = 0                       # SDP solves so far: the unit of the search budgets
+    iterations: int = 0                   # interior-point iterations of those solves (benchmarks)
 
 
 def _round_gram(Q: np.ndarray, den: int) -> list[list[fmpq]]:
@@ -148,6 +149,14 @@ def _candidate(prog, lay, res, den: int, level=None, reduce: bool = False) -> Ca
     return Candidate(v_terms, values, grams, level)
 
 
+def _fingerprint(cand: Candidate) -> tuple:
+    """Everything ``verify_candidate`` reads from a candidate, hashable: within one attempt (same
+    loop, setup and level) equal fingerprints mean equal verdicts, so a repeat is not re-checked."""
+    grams = tuple(sorted((name, np.asarray(basis).shape, np.asarray(basis).tobytes(), tuple(map(tuple, Q)))
+                         for name, (basis, Q) in cand.grams.items()))
+    return tuple(sorted(cand.v_terms.items())), tuple(sorted(cand.values.items())), grams, cand.level
+
+
 def _float_v(prog, lay, res) -> dict:
     v = {e: float(c) for e, c in lay.v_const.items()}
     for e, var in lay.v_vars:
@@ -158,9 +167,9 @@ def _float_v(prog, lay, res) -> dict:
     return v
 
 
-def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="all") -> Found | None:
-    """Solve, round, verify one program. ``stage`` "interior" tries only the interior point on the
-    full bases, "rest" everything after it, "all" both (see the plan below)."""
+def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", interior=True) -> Found | None:
+    """Solve, round, verify one program (the plan below); ``interior=False`` skips the interior
+    point on the full bases."""
     from nlverify.certify.sdp import solve
 
     t0 = time.perf_counter()
@@ -182,36 +191,73 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="a
         anchor = 1e-4 / max(1.0, float(setup.shell[1]))
     # the anchors only steer the solver away from the trivial V = 0; the exact check asks > 0
     prog.inequalities = [({k: Fraction(1) for k in grp}, Fraction(anchor)) for grp in positive_sums(lay)]
-    # Plan: an interior point on the full bases; else the boundary point (margin 0), whose
-    # numerically-zero Gram diagonals name the face the solution lives on; then interior points of
-    # that face (reduced bases), which rounding survives. The exact check judges every one.
-    plan = [(MARGINS[0], False), (0.0, False)] + [(m, True) for m in MARGINS[1:]]
-    plan = {"all": plan, "interior": plan[:1], "rest": plan[1:]}[stage]
+    # Plan: the boundary point first (margin 0, full bases), rounded on its face (numerically zero
+    # Gram diagonals dropped) to the coarsest denominator. One solve settles the two common cases:
+    # no PSD point at all (solver status infeasible: then no margin > 0 is feasible either, so
+    # stop), or a boundary point that is proven at once — a program whose top-degree block is
+    # structurally singular (the chain, the quartic spec) has no interior point, so an interior
+    # attempt first could only fail, and its boundary point is rational on its face (the chain's:
+    # every Gram matrix 0). Else an interior point (margin 1e-3, full bases), which rounding
+    # survives when one exists; then the boundary point's other roundings (finer denominators,
+    # full bases: they seldom survive, as rounding pushes a singular Gram matrix off the cone);
+    # then interior points of the boundary point's face (reduced bases). These are the candidates
+    # of the interior-first order, in another order; the exact check judges each one.
+    # (kind, margin, roundings): "again" rounds the boundary solution once more, with no solve.
+    both = [(den, reduce) for reduce in (False, True) for den in DENOMINATORS]
+    reduced_first = [(den, True) for den in DENOMINATORS] + [(den, False) for den in DENOMINATORS]
+    steps = [("boundary", 0.0, reduced_first[:1]), ("interior", MARGINS[0], both),
+             ("again", 0.0, reduced_first[1:])]
+    steps += [("face", m, both) for m in MARGINS[1:]]
+    if not interior:  # LaSalle after a strict program without a boundary point: see search()
+        steps = [st for st in steps if st[0] != "interior"]
+    boundary = None  # the usable margin-0 solution
     reduced = None
-    for margin, on_face in plan:
-        if on_face and reduced is None:
-            break
+    checked: dict = {}  # fingerprint of every candidate verified so far -> its name
+    for kind, margin, roundings in steps:
+        on_face = kind == "face"
+        if kind == "again" or on_face:
+            if boundary is None:
+                break  # no usable boundary point: nothing to round again, no face to reduce to
+            if on_face and reduced is None:
+                t0 = time.perf_counter()
+                face = _face(prog, boundary)
+                reduced = (face, assemble(face))
+                outcome.timings["build"] += time.perf_counter() - t0
         p, d = (reduced if on_face else (prog, data))
-        res = solve(p, d, margin=margin, relaxation=setup.relaxation)
-        outcome.solves += 1
-        outcome.timings["solve"] = outcome.timings.get("solve", 0.0) + res.solve_seconds + res.compile_seconds
         label = f"{tag}margin {margin:g}{' on the reduced face' if on_face else ''}"
+        if kind == "again":
+            res, label = boundary, label + " (the same boundary point, its other roundings)"
+        else:
+            res = solve(p, d, margin=margin, relaxation=setup.relaxation)
+            outcome.solves += 1
+            outcome.iterations += res.iterations
+            outcome.timings["solve"] = outcome.timings.get("solve", 0.0) + res.solve_seconds + res.compile_seconds
         if not res.usable:
-            outcome.attempts.append(f"{label}: solver status {res.status}")
-            if margin == 0.0 and not on_face:
+            if kind == "boundary":
                 outcome.boundary_infeasible = True
-                break  # no boundary point either: the conditions are (numerically) infeasible
+                if res.status == "infeasible":  # a certificate that no PSD point exists
+                    outcome.attempts.append(f"{label}: solver status {res.status} (so no margin > 0 is "
+                                            "feasible either)")
+                    break
+            outcome.attempts.append(f"{label}: solver status {res.status}")
             continue  # an infeasible margin may only mean a singular face: try the face
+        if kind == "boundary":
+            boundary = res
         if lay.v_vars or lay.v_unknowns:
             outcome.best_v = _float_v(p, lay, res)
         elif fixed_v is not None and outcome.best_v is None:
             outcome.best_v = {e: float(c) for e, c in fixed_v.items()}
         tried = []
-        # a boundary point (margin 0) lives on a face: its reduced basis is the likelier rounding
-        order = (True, False) if margin == 0.0 and not on_face else (False, True)
-        for den, reduce in [(d_, r) for r in order for d_ in DENOMINATORS]:
+        for den, reduce in roundings:
             t1 = time.perf_counter()
             cand = _candidate(p, lay, res, den, level, reduce)
+            name = f"1/{den}{' (reduced basis)' if reduce else ''}"
+            key = _fingerprint(cand)
+            if key in checked:  # a coarser denominator (or the other basis) gave the same rationals
+                outcome.timings["exact"] = outcome.timings.get("exact", 0.0) + time.perf_counter() - t1
+                tried.append(f"{name}: the same rationals as {checked[key]}")
+                continue
+            checked[key] = f"{name} at margin {margin:g}{' on the reduced face' if on_face else ''}"
             verdict = verify_candidate(loop, setup, cand, project=True)
             outcome.timings["exact"] = outcome.timings.get("exact", 0.0) + time.perf_counter() - t1
             if verdict.ok:
@@ -222,14 +268,9 @@ def _attempt(loop, setup, outcome, *, fixed_v=None, level=None, tag="", stage="a
                 if not lay.symmetry.trivial:
                     extra["symmetry"] = describe(lay.symmetry, p, len(lay.v_vars) if lay.v_vars else None)
                 return Found(setup, final, verdict, extra)
-            tried.append(f"1/{den}{' (reduced basis)' if reduce else ''}: {verdict.problems[0]}")
+            tried.append(f"{name}: {verdict.problems[0]}")
         outcome.attempts.append(f"{label}: solver {res.status}; exact check failed after "
                                 f"rounding to denominators " + "; ".join(tried))
-        if margin == 0.0 and not on_face:
-            reduced = _face(p, res)
-            t0 = time.perf_counter()
-            reduced = (reduced, assemble(reduced))
-            outcome.timings["build"] += time.perf_counter() - t0
     return None
 
 
@@ -244,14 +285,14 @@ def search(loop: PolynomialLoop, setup: Setup) -> SearchOutcome:
         outcome.attempts.append("LaSalle (semidefinite V') is not tried: its ideal argument is not "
                                 "available for sin/cos-recast loops")
     # LaSalle's program (-V' SOS, no phi_dot) is mostly singular, so its interior attempt on the
-    # full bases is skipped when the strict program has no boundary point either: the boundary
-    # solve of LaSalle's program then settles a "no degree-d V" in one solve instead of two.
+    # full bases is skipped when the strict program has no boundary point either (a boundary point
+    # of LaSalle's program whose rounding fails goes straight to its face).
     strict_boundary = True
     for mode in modes:
         s = replace(setup, region=None, decrease=mode)
-        stage = "rest" if mode == "lasalle" and not strict_boundary else "all"
         outcome.boundary_infeasible = False
-        found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ", stage=stage)
+        found = _attempt(loop, s, outcome, tag=f"{mode} decrease, ",
+                         interior=not (mode == "lasalle" and not strict_boundary))
         if found:
             outcome.found = found
             return outcome

@@ -33,7 +33,8 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["SignGroup", "sign_group", "loop_group", "equivariance_rows", "split_bases", "describe"]
+__all__ = ["SignGroup", "sign_group", "loop_group", "equivariance_rows", "split_bases", "describe",
+           "graph_facts_of"]
 
 
 def _mask(e) -> int:
@@ -144,6 +145,16 @@ def sign_group(f, n: int) -> SignGroup:
     return SignGroup(n, _nullspace(equivariance_rows(f, n), n))
 
 
+@lru_cache(maxsize=64)
+def graph_facts_of(loop) -> tuple:
+    """``trig.graph_facts`` of a recast loop, memoized: a pure function of the loop (sympy work)
+    that every build of a program (here and in ``conditions``), and so every exact re-check of a
+    rounding, asks for again."""
+    from nlverify.certify.trig import graph_facts
+
+    return tuple(graph_facts(loop))
+
+
 def loop_group(loop, setup, fixed_v=None) -> SignGroup:
     """The sign symmetries the Lyapunov program of ``setup`` may use: of the loop's f, fixing every
     monomial of a fixed or template V and of a recast loop's graph facts, and flipping no
@@ -165,9 +176,7 @@ def loop_group(loop, setup, fixed_v=None) -> SignGroup:
     if getattr(loop, "recast", ()):
         # a sin/cos recast loop: the graph facts (s^2 + c^2 = 1, the inequalities) must be
         # invariant too, so every monomial they use is fixed (e.g. 1 - cos and theta*sin)
-        from nlverify.certify.trig import graph_facts
-
-        for fact in graph_facts(loop):
+        for fact in graph_facts_of(loop):
             fixed += list(fact.terms)
     region = setup.region
     if region is not None and region.box is not None:
